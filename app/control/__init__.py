@@ -1,0 +1,1 @@
+"""Control laws, one module per family (ibvs.py today; pbvs.py and others to come)."""

@@ -1,0 +1,139 @@
+"""Image-based resolved-rate control (tutorial Section V-C and V-D, eqs 49-55).
+
+The law (55), ``u = K J^+ e(f)`` with ``e(f) = f_d - f``, for an eye-in-hand camera: ``J`` is
+the camera-motion Jacobian (:func:`app.features.jacobian_camera_motion`), so ``u`` is the
+camera's own screw ``[T; Omega]`` in the camera frame. With ``f_dot = J u`` the error then
+obeys ``e_dot = -K e``: each image point heads straight for its goal.
+
+Everything here is what the controller *believes*: features are converted from pixels with
+the estimated intrinsics, and the depths ``z`` the Jacobian needs come from the chosen
+estimate (the true depths, the goal depths, or one fixed value).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.camera import Intrinsics
+from app.features import jacobian_camera_motion
+
+__all__ = [
+    "DEPTH_CHOICES",
+    "JACOBIAN_CHOICES",
+    "ResolvedRateIbvs",
+    "ServoFault",
+    "pseudo_inverse_solve",
+]
+
+JACOBIAN_CHOICES = ("current", "desired", "mean")
+DEPTH_CHOICES = ("true", "goal", "fixed")
+SINGULAR_CONDITION = 1e6  # cond(J) above this is treated as singular
+
+
+class ServoFault(RuntimeError):
+    """A state the control law cannot act on; the message says why, for a student."""
+
+
+def pseudo_inverse_solve(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, float]:
+    """``J^+ e`` and the condition number of ``J`` (full rank assumed, eqs 50 and 52).
+
+    k >= m: ``(J^T J)^-1 J^T e`` (50), the least-squares solution; k < m:
+    ``J^T (J J^T)^-1 e`` (52), the minimum-norm solution. Both through one symmetric
+    eigendecomposition of the small Gram matrix, which also gives the singular values.
+    Raises :class:`ServoFault` when ``J`` is singular (condition number above 1e6).
+    """
+    k, m = J.shape
+    tall = k >= m
+    G = J.T @ J if tall else J @ J.T
+    w, V = np.linalg.eigh(G)
+    if not np.all(np.isfinite(w)):
+        raise ServoFault("the image Jacobian is not finite")
+    if w[-1] <= 0.0 or w[0] <= w[-1] / SINGULAR_CONDITION**2:
+        raise ServoFault(
+            "the image Jacobian is singular (condition number "
+            f"{np.sqrt(w[-1] / max(w[0], 1e-300)):.3g}): the features cannot fix the motion"
+        )
+    cond = float(np.sqrt(w[-1] / w[0]))
+    if tall:
+        return V @ ((V.T @ (J.T @ e)) / w), cond
+    return J.T @ (V @ ((V.T @ e) / w)), cond
+
+
+@dataclass
+class IbvsSettings:
+    """The tunable part of the law; the loop may change it between two samples."""
+
+    gain: float = 0.5  # K [1/s]
+    jacobian: str = "current"  # where J is evaluated: current | desired | mean
+    depth: str = "true"  # the depths z in J: true | goal | fixed
+    depth_value: float = 1.0  # [m], used when depth == "fixed"
+
+    def __post_init__(self) -> None:
+        if self.jacobian not in JACOBIAN_CHOICES:
+            raise ValueError(f"jacobian must be one of {JACOBIAN_CHOICES}, got {self.jacobian!r}")
+        if self.depth not in DEPTH_CHOICES:
+            raise ValueError(f"depth must be one of {DEPTH_CHOICES}, got {self.depth!r}")
+
+
+class ResolvedRateIbvs:
+    """Eq (55) for point features and an eye-in-hand camera.
+
+    ``desired_px`` (N,2) is the teach-by-showing image: the features seen at the goal;
+    ``goal_depth`` (N,) [m] the depths of the points there.
+    """
+
+    frame = "cam"
+
+    def __init__(
+        self,
+        desired_px: np.ndarray,
+        goal_depth: np.ndarray,
+        intrinsics: Intrinsics,
+        settings: IbvsSettings | None = None,
+    ):
+        self.desired_px = np.asarray(desired_px, dtype=float).reshape(-1, 2)
+        self.goal_depth = np.asarray(goal_depth, dtype=float).reshape(-1)
+        self.settings = settings or IbvsSettings()
+        self.n = self.desired_px.shape[0]
+        self._J = np.empty((2 * self.n, 6))
+        self._Jd = np.empty((2 * self.n, 6))
+        self.set_intrinsics(intrinsics)
+        self.condition = float("nan")  # cond(J) of the last command
+
+    def set_intrinsics(self, intrinsics: Intrinsics) -> None:
+        """Change what the controller believes about the camera (calibration error)."""
+        self.intrinsics = intrinsics
+        self._scale = np.asarray(intrinsics.pixel_size_m)
+        self._offset = np.asarray(intrinsics.principal_point_px)
+        self.desired_uv = (self.desired_px - self._offset) * self._scale
+        self.f_desired = self.desired_uv.reshape(-1)
+
+    def depths(self, true_depth: np.ndarray) -> np.ndarray:
+        """The depths the controller uses for the current-feature Jacobian."""
+        mode = self.settings.depth
+        if mode == "true":
+            return true_depth
+        if mode == "goal":
+            return self.goal_depth
+        return np.full(self.n, self.settings.depth_value)
+
+    def command(self, features_px: np.ndarray, true_depth: np.ndarray) -> np.ndarray:
+        """The camera screw ``[T; Omega]`` [m/s, rad/s] in the camera frame, eq (55)."""
+        s = self.settings
+        lam = self.intrinsics.focal_m
+        uv = (features_px - self._offset) * self._scale
+        e = self.f_desired - uv.reshape(-1)
+        if s.jacobian == "desired":
+            z_goal = self.goal_depth if s.depth != "fixed" else np.full(self.n, s.depth_value)
+            J = jacobian_camera_motion(self.desired_uv, z_goal, lam, out=self._J)
+        else:
+            J = jacobian_camera_motion(uv, self.depths(true_depth), lam, out=self._J)
+            if s.jacobian == "mean":
+                z_goal = self.goal_depth if s.depth != "fixed" else np.full(self.n, s.depth_value)
+                Jd = jacobian_camera_motion(self.desired_uv, z_goal, lam, out=self._Jd)
+                J += Jd
+                J *= 0.5
+        x, self.condition = pseudo_inverse_solve(J, e)
+        return s.gain * x

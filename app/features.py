@@ -1,0 +1,80 @@
+"""Point features and their image Jacobians (tutorial Sections II-D and V-B).
+
+A point feature is the pair ``(u, v)`` of image-plane coordinates [m]; ``k/2`` points stack to
+the feature vector ``f = [u1, v1, ..., u_{k/2}, v_{k/2}]``.
+
+**The sign of the image Jacobian.** Eq (47) gives the image velocity of a point that moves
+with the screw ``(T, Omega)`` *relative to a fixed camera* (the tutorial's end-effector point
+seen by a fixed camera): :func:`jacobian_point_motion`. An eye-in-hand camera that moves with
+the screw ``v`` (expressed in its own frame) among static points sees each point move with
+``(T, Omega) = -v``, so its Jacobian is the negative: :func:`jacobian_camera_motion`. Applying
+the tutorial's ``u`` as a camera velocity moves the camera the wrong way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "jacobian_camera_motion",
+    "jacobian_point_motion",
+    "stack",
+    "unstack",
+]
+
+
+def stack(uv: np.ndarray) -> np.ndarray:
+    """Points (N,2) to the feature vector ``f`` (2N,) = ``[u1, v1, u2, v2, ...]``."""
+    return np.asarray(uv).reshape(-1)
+
+
+def unstack(f: np.ndarray) -> np.ndarray:
+    """The feature vector (2N,) back to points (N,2)."""
+    return np.asarray(f).reshape(-1, 2)
+
+
+def jacobian_point_motion(
+    uv: np.ndarray, depth: np.ndarray, focal_m: float, out: np.ndarray | None = None
+) -> np.ndarray:
+    """The stacked image Jacobian (48) of points moving relative to a fixed camera.
+
+    Rows ``2i, 2i+1`` are eq (47) for point i at image-plane coordinates ``uv[i]`` [m] and
+    depth ``depth[i]`` [m]; columns act on ``[Tx, Ty, Tz, wx, wy, wz]`` (the point's screw,
+    in the camera frame). ``out`` (2N,6) may be passed to avoid an allocation.
+    """
+    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+    n = uv.shape[0]
+    J = np.empty((2 * n, 6)) if out is None else out
+    lam = focal_m
+    u = uv[:, 0]
+    v = uv[:, 1]
+    inv_z = 1.0 / np.asarray(depth, dtype=float)
+    ju = J[0::2]
+    jv = J[1::2]
+    ju[:, 0] = lam * inv_z
+    ju[:, 1] = 0.0
+    ju[:, 2] = -u * inv_z
+    ju[:, 3] = -u * v / lam
+    ju[:, 4] = (lam * lam + u * u) / lam
+    ju[:, 5] = -v
+    jv[:, 0] = 0.0
+    jv[:, 1] = ju[:, 0]
+    jv[:, 2] = -v * inv_z
+    jv[:, 3] = -(lam * lam + v * v) / lam
+    jv[:, 4] = -ju[:, 3]
+    jv[:, 5] = u
+    return J
+
+
+def jacobian_camera_motion(
+    uv: np.ndarray, depth: np.ndarray, focal_m: float, out: np.ndarray | None = None
+) -> np.ndarray:
+    """The stacked image Jacobian of static points seen by a camera moving with screw ``v``.
+
+    ``f_dot = J v`` with ``v = [T; Omega]`` the camera's screw in its own frame. It is
+    ``-jacobian_point_motion`` (see the module docstring); in normalised coordinates
+    ``x = u / lambda`` it is ViSP's and Corke's interaction matrix ``L``.
+    """
+    J = jacobian_point_motion(uv, depth, focal_m, out)
+    np.negative(J, out=J)
+    return J

@@ -1,0 +1,217 @@
+"""The discrete-time servo loop (tutorial Section III, dynamic look-and-move; Section VII).
+
+One tick at sample period ``T``:
+
+1. **sense**: the true scene gives the true projections of the target points;
+2. **extract**: measured features = true pixels + Gaussian pixel noise (seeded);
+3. **estimate**: the controller converts them with what it believes (estimated intrinsics,
+   depths); the device resolves the screw with the *estimated* hand-eye pose;
+4. **control**: the law returns a camera screw ``[T; Omega]`` (camera frame);
+5. **act**: the screw passes a latency line of ``delay_frames`` samples (whole and
+   fractional) and is held by the device for one period.
+
+A run is a pure function of the scene, the law, the settings and the seed. It never raises on
+a bad state: a point behind the camera, a feature leaving the image, a singular Jacobian, a
+non-finite command or a runaway camera stop it with a readable ``stop_reason``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.control.ibvs import ServoFault
+from app.scene import EyeInHandScene
+from app.trace import Trace, TraceRecorder
+
+__all__ = ["LatencyLine", "LoopSettings", "ServoLoop"]
+
+RUNAWAY_DEPTH_M = 100.0  # a camera this far from the target has diverged
+RUNAWAY_SPEED = 1e3  # a commanded speed above this [m/s or rad/s] has diverged
+
+
+@dataclass
+class LoopSettings:
+    """The loop's own knobs; the UI may change any of them between two ticks."""
+
+    period: float = 0.04  # T [s]
+    delay_frames: float = 0.0  # latency between the image and the applied command [samples]
+    noise_px: float = 0.0  # std of the Gaussian noise on each measured coordinate [px]
+    max_steps: int = 1000  # samples recorded before the run gives up
+    tolerance_px: float = 0.5  # converged when ||f_d - f|| falls below this [px] (noise-free)
+    stop_on_convergence: bool = True
+
+    def effective_tolerance(self, n_coordinates: int) -> float:
+        """The convergence threshold [px]: ``tolerance_px``, or 3 sigma of the noise floor.
+
+        With noise of std ``s`` on each of ``n`` coordinates, a perfect pose still shows
+        ``||e|| ~ s sqrt(n)``; the threshold is raised to ``3 s sqrt(n)``.
+        """
+        return max(self.tolerance_px, 3.0 * self.noise_px * math.sqrt(n_coordinates))
+
+
+class LatencyLine:
+    """Delays commands by ``delay`` samples (a whole number plus a fraction).
+
+    :meth:`push` takes the command computed at sample k and returns the commands that act
+    during the period ``[kT, (k+1)T)`` as ``(screw, fraction_of_period)`` pieces: with
+    ``delay = n + phi`` the command of sample ``k - n - 1`` for the first ``phi`` of the
+    period, then that of sample ``k - n``. Before any command arrives the device is at rest.
+    """
+
+    def __init__(self, delay: float = 0.0):
+        self.history: deque[np.ndarray] = deque()
+        self.set_delay(delay)
+
+    def set_delay(self, delay: float) -> None:
+        if not delay >= 0:
+            raise ValueError(f"delay must be >= 0 samples, got {delay}")
+        self.delay = float(delay)
+        self.whole = int(math.floor(self.delay))
+        self.fraction = self.delay - self.whole
+
+    def _issued(self, ago: int) -> np.ndarray:
+        if ago < len(self.history):
+            return self.history[-1 - ago]
+        return np.zeros(6)
+
+    def push(self, screw: np.ndarray) -> list[tuple[np.ndarray, float]]:
+        self.history.append(np.array(screw, dtype=float))
+        while len(self.history) > self.whole + 2:
+            self.history.popleft()
+        if self.fraction == 0.0:
+            return [(self._issued(self.whole), 1.0)]
+        return [
+            (self._issued(self.whole + 1), self.fraction),
+            (self._issued(self.whole), 1.0 - self.fraction),
+        ]
+
+
+class ServoLoop:
+    """An eye-in-hand point-feature servo loop; ``step()`` for the UI, ``run()`` headless.
+
+    ``T_ee_cam_estimated`` is the hand-eye pose the controller believes; the device resolves
+    the camera screw with it, while the camera truly sits at ``scene.device.T_ee_cam``.
+    """
+
+    def __init__(
+        self,
+        scene: EyeInHandScene,
+        controller,
+        T_ee_cam_estimated: np.ndarray,
+        settings: LoopSettings,
+        seed: int = 0,
+        meta: dict | None = None,
+    ):
+        self.scene = scene
+        self.controller = controller
+        self.T_ee_cam_estimated = np.array(T_ee_cam_estimated, dtype=float)
+        self.settings = settings
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.latency = LatencyLine(settings.delay_frames)
+        self.k = 0  # samples taken
+        self.stop_reason: str | None = None
+        self.recorder = TraceRecorder(dict(meta or {}))
+        self.recorder.meta.setdefault("tolerance_px", self._tolerance())
+
+    # --- state the UI binds to ---------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Time of the next sample [s]."""
+        return self.k * self.settings.period
+
+    @property
+    def stopped(self) -> bool:
+        return self.stop_reason is not None
+
+    @property
+    def converged(self) -> bool:
+        return self.stop_reason == "converged"
+
+    def _tolerance(self) -> float:
+        return self.settings.effective_tolerance(2 * self.scene.points_target.shape[0])
+
+    def _stop(self, reason: str) -> bool:
+        self.stop_reason = reason
+        return False
+
+    # --- one tick ----------------------------------------------------------------------
+    def step(self) -> bool:
+        """Take one sample and act on it; False once the run has stopped."""
+        if self.stopped:
+            return False
+        s = self.settings
+        if self.k >= s.max_steps:
+            return self._stop(f"max_steps ({s.max_steps}) reached without converging")
+        self.latency.set_delay(s.delay_frames)
+        self.recorder.meta["tolerance_px"] = self._tolerance()
+
+        obs = self.scene.observe()  # 1. sense
+        proj = obs.projection
+        if proj.behind.any():
+            i = int(np.flatnonzero(proj.behind)[0])
+            return self._stop(
+                f"point {i} is behind the camera (z = {proj.depth[i]:.3f} m): "
+                "it cannot be projected"
+            )
+        if proj.outside.any():
+            i = int(np.flatnonzero(proj.outside)[0])
+            u, v = proj.px[i]
+            return self._stop(f"feature {i} left the image at ({u:.1f}, {v:.1f}) px")
+        if float(proj.depth.max()) > RUNAWAY_DEPTH_M:
+            return self._stop(f"diverged: the target is {proj.depth.max():.0f} m from the camera")
+
+        measured = proj.px  # 2. extract
+        if s.noise_px > 0:
+            measured = measured + self.rng.normal(0.0, s.noise_px, measured.shape)
+
+        try:  # 3-4. estimate and control
+            screw = self.controller.command(measured, proj.depth)
+        except ServoFault as fault:
+            return self._stop(str(fault))
+        except np.linalg.LinAlgError as err:
+            return self._stop(f"the control law failed: {err}")
+        if not np.all(np.isfinite(screw)):
+            return self._stop("diverged: the commanded velocity is not finite")
+        if float(np.abs(screw).max()) > RUNAWAY_SPEED:
+            return self._stop("diverged: the commanded velocity exceeds 1000 m/s or rad/s")
+
+        error = self.controller.desired_px - measured
+        error_norm = float(np.sqrt(np.sum(error * error)))
+        device = self.scene.device
+        self.recorder.append(
+            t=self.t,
+            T_cam_target=obs.T_cam_target,
+            velocity_cam=screw,
+            features_px=measured.reshape(-1),
+            features_desired_px=self.controller.desired_px.reshape(-1),
+            error_norm=error_norm,
+            depth=proj.depth,
+            condition=self.controller.condition,
+            limited=False,
+            q=device.q.copy(),
+        )
+        self.k += 1
+        if s.stop_on_convergence and error_norm < self._tolerance():
+            return self._stop("converged")
+
+        limited = False  # 5. act
+        for piece, fraction in self.latency.push(screw):
+            report = device.apply(piece, self.T_ee_cam_estimated, fraction * s.period)
+            limited |= report.limited
+        self.recorder.rows["limited"][-1] = limited
+        return True
+
+    def run(self) -> Trace:
+        """Step until the run stops; the trace of the whole run."""
+        while self.step():
+            pass
+        return self.trace()
+
+    def trace(self) -> Trace:
+        """The record so far (``stop_reason`` is "running" until the run stops)."""
+        return self.recorder.finish(self.stop_reason or "running")

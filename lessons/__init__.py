@@ -1,0 +1,1 @@
+"""The lessons: one module per lesson id, each declaring ``LESSON`` (see app/lesson.py)."""

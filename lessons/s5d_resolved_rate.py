@@ -1,0 +1,487 @@
+"""Lesson 5d-resolved-rate: classic 4-point IBVS, eye-in-hand (tutorial V-D, eqs 54-55, VII)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app import geometry as geo
+from app.calibration import hand_eye_estimate
+from app.camera import Camera, Intrinsics
+from app.control.ibvs import DEPTH_CHOICES, JACOBIAN_CHOICES, IbvsSettings, ResolvedRateIbvs
+from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
+from app.loop import LoopSettings, ServoLoop
+from app.reference import visp_ibvs_4pts
+from app.robot import IdealDevice, PandaArm, panda_home_T_world_ee
+from app.scene import EyeInHandScene, square_target
+
+ID = "5d-resolved-rate"
+
+PARAMS = (
+    Param(
+        "robot",
+        "choice",
+        "panda",
+        "what moves the camera: the Panda arm, or an ideal "
+        "Cartesian device that applies the screw exactly",
+        choices=("panda", "ideal"),
+        live=False,
+    ),
+    Param(
+        "start",
+        "pose",
+        "0.15,-0.1,1.0,10,-10,50",
+        "pose of the target in the camera frame "
+        "at the start: x,y,z [m], rx,ry,rz [deg], R = Rx Ry Rz",
+        live=False,
+    ),
+    Param(
+        "goal",
+        "pose",
+        "0,0,0.75,0,0,0",
+        "pose of the target in the camera frame at the goal: where the desired image is taught",
+        live=False,
+    ),
+    Param("side", "float", 0.2, "side of the square target", "m", 0.05, 0.5, 0.01, live=False),
+    Param("gain", "float", 0.5, "K in u = K J+ e", "1/s", 0.0, 10.0, 0.05),
+    Param("period", "float", 0.04, "sample period T of the vision loop", "s", 0.005, 0.2, 0.005),
+    Param(
+        "jacobian",
+        "choice",
+        "current",
+        "where J is evaluated: at the current features "
+        "and depths, at the goal, or the mean of the two",
+        choices=JACOBIAN_CHOICES,
+    ),
+    Param(
+        "depth",
+        "choice",
+        "true",
+        "the depths z in J: the true ones, those at the goal, or one fixed value",
+        choices=DEPTH_CHOICES,
+    ),
+    Param("depth_value", "float", 1.0, "the depth used when depth = fixed", "m", 0.1, 5.0, 0.05),
+    Param(
+        "delay_frames",
+        "int",
+        0,
+        "samples of latency between the image and the command that acts on it",
+        "samples",
+        0,
+        10,
+        1,
+    ),
+    Param(
+        "noise_px",
+        "float",
+        0.0,
+        "std of the Gaussian noise on each measured pixel coordinate",
+        "px",
+        0.0,
+        5.0,
+        0.1,
+    ),
+    Param(
+        "focal_error",
+        "float",
+        0.0,
+        "relative error of the focal length the controller believes",
+        "fraction",
+        -0.5,
+        0.5,
+        0.01,
+    ),
+    Param(
+        "principal_point_error_px",
+        "float",
+        0.0,
+        "error of the believed principal point, along both image axes",
+        "px",
+        -100.0,
+        100.0,
+        1.0,
+    ),
+    Param(
+        "hand_eye_error_mm",
+        "float",
+        0.0,
+        "translation error of the believed hand-eye pose",
+        "mm",
+        0.0,
+        100.0,
+        1.0,
+    ),
+    Param(
+        "hand_eye_error_deg",
+        "float",
+        0.0,
+        "rotation error of the believed hand-eye pose",
+        "deg",
+        0.0,
+        30.0,
+        0.5,
+    ),
+    Param(
+        "tolerance_px",
+        "float",
+        0.5,
+        "the run has converged when ||f_d - f|| is below "
+        "this (raised to 3 sigma of the noise floor)",
+        "px",
+        1e-6,
+        20.0,
+        0.1,
+    ),
+    Param("max_steps", "int", 1000, "samples before the run gives up", "samples", 1, 20000, 1),
+    Param("seed", "int", 0, "seed of the pixel noise", "", 0, 2**31 - 1, 1, live=False),
+)
+
+EQUATIONS = (
+    Equation(
+        "16",
+        r"\pi(x,y,z) = \begin{bmatrix} u \\ v \end{bmatrix} = "
+        r"\frac{\lambda}{z}\begin{bmatrix} x \\ y \end{bmatrix}",
+        "perspective projection",
+    ),
+    Equation(
+        "47",
+        r"\begin{bmatrix}\dot u\\ \dot v\end{bmatrix} = \begin{bmatrix}"
+        r"\frac{\lambda}{z} & 0 & -\frac{u}{z} & -\frac{uv}{\lambda} & "
+        r"\frac{\lambda^2+u^2}{\lambda} & -v \\ 0 & \frac{\lambda}{z} & -\frac{v}{z} & "
+        r"\frac{-\lambda^2-v^2}{\lambda} & \frac{uv}{\lambda} & u \end{bmatrix}"
+        r"\begin{bmatrix} T \\ \Omega \end{bmatrix}",
+        "image Jacobian of a point moving relative to the camera; an eye-in-hand camera "
+        "moving with v sees the points move with -v",
+    ),
+    Equation("50", r"J^{+} = (J^{T} J)^{-1} J^{T}", "pseudo-inverse for k > m (8 > 6 here)"),
+    Equation("54", r"u = J^{-1}(r)\,\dot f", "resolved rate"),
+    Equation("55", r"u = K\,J^{+}(r)\,e(f), \qquad e(f) = f_d - f", "the proportional law"),
+)
+
+
+def _device(params):
+    if params["robot"] == "panda":
+        return PandaArm()
+    return IdealDevice(panda_home_T_world_ee())  # where the Panda's hand starts
+
+
+def build(params) -> ServoLoop:
+    """The scene (target placed at ``start`` from the camera), the law, the loop."""
+    camera = Camera(Intrinsics())
+    start = geo.parse_pose(params["start"])
+    goal = geo.parse_pose(params["goal"])
+    points = square_target(params["side"])
+    goal_view = camera.project(geo.transform_points(goal, points))
+    if not goal_view.ok:
+        raise ParamError("goal: the target is not fully in view of the camera at the goal pose")
+    device = _device(params)
+    scene = EyeInHandScene(device, camera, device.T_world_cam() @ start, points)
+    controller = ResolvedRateIbvs(goal_view.px, goal_view.depth, camera.intrinsics)
+    meta = {
+        "lesson": ID,
+        "goal_T_cam_target": goal.tolist(),
+        "start_T_cam_target": start.tolist(),
+        "intrinsics_true": camera.intrinsics.as_dict(),
+    }
+    loop = ServoLoop(scene, controller, device.T_ee_cam, LoopSettings(), params["seed"], meta)
+    configure(loop, params)
+    return loop
+
+
+def configure(loop: ServoLoop, params) -> None:
+    """Apply the live parameters to a loop (at its next tick)."""
+    loop.controller.settings = IbvsSettings(
+        gain=params["gain"],
+        jacobian=params["jacobian"],
+        depth=params["depth"],
+        depth_value=params["depth_value"],
+    )
+    estimated = loop.scene.camera.intrinsics.with_errors(
+        params["focal_error"], params["principal_point_error_px"]
+    )
+    loop.controller.set_intrinsics(estimated)
+    loop.T_ee_cam_estimated = hand_eye_estimate(
+        loop.scene.device.T_ee_cam, params["hand_eye_error_mm"], params["hand_eye_error_deg"]
+    )
+    s = loop.settings
+    s.period = params["period"]
+    s.delay_frames = params["delay_frames"]
+    s.noise_px = params["noise_px"]
+    s.tolerance_px = params["tolerance_px"]
+    s.max_steps = params["max_steps"]
+    loop.recorder.meta.update(
+        params=dict(params),
+        seed=params["seed"],
+        intrinsics_estimated=estimated.as_dict(),
+        T_ee_cam_estimated=loop.T_ee_cam_estimated.tolist(),
+    )
+
+
+# --- guided steps ------------------------------------------------------------------------
+
+
+def _error_rose(loop) -> bool:
+    e = loop.recorder.latest("error_norm")
+    return e.size > 3 and bool(np.any(np.diff(e[1:]) > 0.5))
+
+
+STEPS = (
+    Step(
+        "Teach by showing",
+        "The camera rides on the Panda's hand. Before this run the camera was placed at the "
+        "**goal** and the image of the four dots was recorded: those are the *desired "
+        "features* f_d (hollow rings). The task is only this: make the current image (filled "
+        "dots) equal the recorded one. No pose of the target is ever computed.",
+        "Press play and watch the dots slide onto the rings.",
+        lambda loop, p: loop.k > 10,
+    ),
+    Step(
+        "The image Jacobian needs depth",
+        "How fast a dot moves when the camera moves is eq (47): the translation columns are "
+        "divided by the depth z of the point. So the law needs z, which one image does not "
+        "give. Here you can use the true depths, the depths at the goal, or one fixed guess.",
+        "Set depth = fixed and depth_value = 2 m: the run still converges, only its speed changes.",
+        lambda loop, p: p["depth"] == "fixed" and loop.converged,
+    ),
+    Step(
+        "The law (55) and the pseudo-inverse",
+        "Four points give k = 8 feature coordinates for m = 6 camera velocities, so J is 8x6 "
+        "and has no inverse. The least-squares pseudo-inverse (50) takes its place in "
+        "u = K J+ e. Camera velocity is gain times a unit-free image error.",
+        "Double the gain to 1.0 and compare the convergence time with the plot.",
+        lambda loop, p: p["gain"] >= 1.0 and loop.converged,
+    ),
+    Step(
+        "Straight lines in the image",
+        "With J evaluated at the current features and true depths, the law makes "
+        "e_dot = -K e: every dot travels a straight line to its ring, while the camera's 3D "
+        "path is curved.",
+        "Switch robot to ideal and look at the image trails; then back to the Panda.",
+        lambda loop, p: (
+            loop.converged and loop.trace().metrics().get("image_straightness", 0.0) > 0.99
+        ),
+    ),
+    Step(
+        "Calibration errors do not matter at the goal",
+        "The error is measured in the image, against an image taken with the same camera. A "
+        "wrong focal length or principal point changes the path, not the end: when e = 0 the "
+        "camera is at the goal.",
+        "Set focal_error = 0.2 (20 %) and a hand-eye error of 10 mm and 5 deg: the final "
+        "image and pose errors are still zero.",
+        lambda loop, p: abs(p["focal_error"]) >= 0.15 and loop.converged,
+    ),
+    Step(
+        "Three Jacobians",
+        "J can be evaluated at the current features (changes every sample), at the goal "
+        "(constant, computed once), or as the mean of the two. All converge here; they take "
+        "different paths.",
+        "Try jacobian = desired, then mean, and compare the trails.",
+        lambda loop, p: p["jacobian"] != "current" and loop.converged,
+    ),
+    Step(
+        "A half turn about the optical axis",
+        "Rotate the start by 180 degrees about the optical axis. Each dot's straight path to "
+        "its ring passes through the image centre: with the current Jacobian the camera does "
+        "not turn, it **retreats** along its axis, and the target shrinks toward a point.",
+        "Set robot = ideal, start = 0,0,0.75,0,0,180 and play; then try jacobian = mean.",
+        lambda loop, p: (
+            p["jacobian"] == "current"
+            and loop.recorder.latest("depth").size > 0
+            and float(loop.recorder.latest("depth").max()) > 2.0 * geo.parse_pose(p["start"])[2, 3]
+        ),
+    ),
+    Step(
+        "Delay and gain",
+        "The loop is a discrete-time system (Section VII). Each sample of delay between the "
+        "image and the command lowers the gain the loop tolerates; past it, the error "
+        "oscillates and grows.",
+        "Set delay_frames = 3, then raise the gain until the error plot oscillates.",
+        lambda loop, p: p["delay_frames"] >= 2 and _error_rose(loop),
+    ),
+)
+
+
+# --- checks ------------------------------------------------------------------------------
+
+VISP_START_TRANSLATION = (0.15, -0.1, 1.0)  # [m]
+VISP_START_THETA_U_DEG = (10.0, -10.0, 50.0)  # theta-u [deg], as vpHomogeneousMatrix takes it
+VISP_ITERATIONS = 191  # documented in ViSP's tutorial-boost-vs ("Convergence in 191 iterations")
+
+
+def visp_start() -> str:
+    """ViSP's start ``cMo`` as this lesson's pose string (theta-u converted to Rx Ry Rz)."""
+    R = geo.angle_axis_to_rotation(np.radians(VISP_START_THETA_U_DEG))
+    T = geo.make_pose(R, VISP_START_TRANSLATION)
+    return ",".join(repr(float(v)) for v in geo.pose_to_xyz_deg(T))
+
+
+def _visp_params(**over):
+    base = dict(
+        start=visp_start(),
+        goal="0,0,0.75,0,0,0",
+        side=0.2,
+        gain=0.5,
+        period=0.04,
+        jacobian="current",
+        depth="true",
+    )
+    base.update(over)
+    return base
+
+
+def normalised_sq_error(trace) -> np.ndarray:
+    """``||s - s*||^2`` in normalised coordinates (ViSP's ``task.getError().sumSquare()``)."""
+    intr = trace.meta["intrinsics_true"]
+    f = np.asarray(intr["focal_m"]) / np.asarray(intr["pixel_size_m"])
+    e = (trace.features_px - trace.features_desired_px).reshape(len(trace), -1, 2) / f
+    return np.sum(e * e, axis=(1, 2))
+
+
+def check_straight_paths() -> CheckResult:
+    lesson = LESSON
+    trace = lesson.run(robot="ideal")
+    m = trace.metrics()
+    ok = m["converged"] and m["image_straightness"] > 0.99 and m["path_3d_straightness"] < 0.99
+    return CheckResult(
+        ok,
+        f"converged={m['converged']} in {m['samples_to_converge']} samples, "
+        f"image straightness {m['image_straightness']:.4f} (> 0.99), camera 3D "
+        f"straightness {m['path_3d_straightness']:.4f} (curved, < 0.99)",
+    )
+
+
+def check_focal_error() -> CheckResult:
+    trace = LESSON.run(robot="ideal", focal_error=0.2, tolerance_px=1e-4)
+    m = trace.metrics()
+    ok = (
+        m["converged"]
+        and m["final_position_error_mm"] < 1e-3
+        and m["final_rotation_error_deg"] < 1e-4
+    )
+    return CheckResult(
+        ok,
+        f"20% focal error: converged={m['converged']}, final image error "
+        f"{m['final_image_error_px']:.2e} px, pose error "
+        f"{m['final_position_error_mm']:.2e} mm / "
+        f"{m['final_rotation_error_deg']:.2e} deg",
+    )
+
+
+def check_retreat() -> CheckResult:
+    goal = "0,0,0.75,0,0,0"
+    half = LESSON.run(robot="ideal", start="0,0,0.75,0,0,180", goal=goal)
+    near = half.depth.max(axis=1) < 5.0  # before the features collapse onto the centre
+    rot = float(np.abs(half.velocity_cam[near, 3:]).max())
+    backs_off = bool(np.all(half.velocity_cam[near, 2] < 0))
+    depth_180 = half.metrics()["max_depth_m"]
+    cur = LESSON.run(robot="ideal", start="0,0,0.75,0,0,170", goal=goal).metrics()
+    mean = LESSON.run(robot="ideal", start="0,0,0.75,0,0,170", goal=goal, jacobian="mean")
+    mm = mean.metrics()
+    ok = (
+        depth_180 > 3 * 0.75
+        and rot < 1e-9
+        and backs_off
+        and cur["converged"]
+        and cur["max_depth_m"] > 3 * 0.75
+        and mm["converged"]
+        and mm["max_depth_m"] < 0.7508
+    )
+    return CheckResult(
+        ok,
+        f"180 deg, current J: pure retreat (|w| <= {rot:.1e} rad/s, Tz < 0: "
+        f"{backs_off}) to depth {depth_180:.1f} m, then: {half.stop_reason}; "
+        f"170 deg: current J backs off to {cur['max_depth_m']:.2f} m, mean J "
+        f"turns in place (max depth {mm['max_depth_m']:.4f} m, "
+        f"converged={mm['converged']})",
+    )
+
+
+def check_visp() -> CheckResult:
+    trace = LESSON.run(robot="ideal", **_visp_params(), tolerance_px=1e-3, max_steps=400)
+    sq = normalised_sq_error(trace)
+    below = np.flatnonzero(sq < 1e-4)
+    it = int(below[0]) if below.size else None
+    return CheckResult(
+        it == VISP_ITERATIONS,
+        f"first sample with ||s - s*||^2 < 1e-4: {it} "
+        f"(ViSP's tutorial-ibvs-4pts: {VISP_ITERATIONS})",
+    )
+
+
+def check_reference() -> CheckResult:
+    n = 250
+    trace = LESSON.run(robot="ideal", **_visp_params(), tolerance_px=1e-6, max_steps=n)
+    ref = visp_ibvs_4pts(
+        geo.parse_pose(visp_start()),
+        geo.parse_pose("0,0,0.75,0,0,0"),
+        square_target(0.2),
+        lam=0.5,
+        dt=0.04,
+        steps=n,
+    )
+    dpose = float(np.abs(trace.T_cam_target - ref["cMo"]).max())
+    dvel = float(np.abs(trace.velocity_cam - ref["v"]).max())
+    ok = len(trace) == n and dpose < 1e-9 and dvel < 1e-9
+    return CheckResult(
+        ok,
+        f"{len(trace)} samples vs an independent ViSP-style loop: max pose "
+        f"difference {dpose:.1e}, max velocity difference {dvel:.1e}",
+    )
+
+
+def check_panda() -> CheckResult:
+    trace = LESSON.run(robot="panda", **_visp_params(), tolerance_px=0.01)
+    m = trace.metrics()
+    ok = m["converged"] and m["final_position_error_mm"] < 0.05 and not m["joint_limits_hit"]
+    return CheckResult(
+        ok,
+        f"Panda: converged={m['converged']} in {m['samples_to_converge']} "
+        f"samples, pose error {m['final_position_error_mm']:.3f} mm / "
+        f"{m['final_rotation_error_deg']:.4f} deg, joint limits hit: "
+        f"{m['joint_limits_hit']}",
+    )
+
+
+CHECKS = (
+    Check(
+        "straight-image-paths",
+        "converges with image-point paths close to straight lines (and a curved 3D path)",
+        check_straight_paths,
+    ),
+    Check(
+        "focal-error-20pct",
+        "zero final image and pose error despite a 20% focal-length error",
+        check_focal_error,
+    ),
+    Check(
+        "retreat-180deg",
+        "a 180 degree rotation about the optical axis makes the current-J "
+        "law retreat along the axis; the mean J turns instead",
+        check_retreat,
+    ),
+    Check(
+        "visp-191-iterations",
+        "the ideal device reproduces ViSP's tutorial-ibvs-4pts: 191 "
+        "iterations to ||s - s*||^2 < 1e-4",
+        check_visp,
+    ),
+    Check(
+        "reference-step-by-step",
+        "matches an independent ViSP-style implementation step by step",
+        check_reference,
+    ),
+    Check("panda-converges", "the same run on the Panda converges to the goal", check_panda),
+)
+
+LESSON = Lesson(
+    id=ID,
+    section="V-D",
+    title="Resolved-rate IBVS with four points",
+    summary="The classic image-based servo: four dots, their image Jacobian, and u = K J+ e "
+    "with an eye-in-hand camera on a Panda.",
+    equations=EQUATIONS,
+    params=PARAMS,
+    steps=STEPS,
+    build=build,
+    configure=configure,
+    checks=CHECKS,
+)
