@@ -291,10 +291,11 @@ STEPS = (
     ),
     Step(
         "Delay and gain",
-        "The loop is a discrete-time system (Section VII). Each sample of delay between the "
-        "image and the command lowers the gain the loop tolerates; past it, the error "
-        "oscillates and grows.",
-        "Set delay_frames = 3, then raise the gain until the error plot oscillates.",
+        "The loop is a discrete-time system (Section VII): with d samples of delay the error "
+        "obeys e[k+1] = e[k] - K T e[k-d]. Delay first makes the error overshoot and "
+        "oscillate, and past a bound on K T (0.445 for d = 3, 0.285 for d = 5) it grows.",
+        "Set delay_frames = 3 and raise the gain to 6: the error overshoots. With "
+        "delay_frames = 5 and gain 9 the loop is unstable.",
         lambda loop, p: p["delay_frames"] >= 2 and _error_rose(loop),
     ),
 )
@@ -370,7 +371,9 @@ def check_retreat() -> CheckResult:
     goal = "0,0,0.75,0,0,0"
     half = LESSON.run(robot="ideal", start="0,0,0.75,0,0,180", goal=goal)
     near = half.depth.max(axis=1) < 5.0  # before the features collapse onto the centre
-    rot = float(np.abs(half.velocity_cam[near, 3:]).max())
+    R0 = half.T_cam_target[0, :3, :3]
+    rot = max(geo.rotation_angle(R0.T @ T[:3, :3]) for T in half.T_cam_target[near])
+    rot = float(np.degrees(rot))
     backs_off = bool(np.all(half.velocity_cam[near, 2] < 0))
     depth_180 = half.metrics()["max_depth_m"]
     cur = LESSON.run(robot="ideal", start="0,0,0.75,0,0,170", goal=goal).metrics()
@@ -378,7 +381,7 @@ def check_retreat() -> CheckResult:
     mm = mean.metrics()
     ok = (
         depth_180 > 3 * 0.75
-        and rot < 1e-9
+        and rot < 1e-6  # deg
         and backs_off
         and cur["converged"]
         and cur["max_depth_m"] > 3 * 0.75
@@ -387,7 +390,7 @@ def check_retreat() -> CheckResult:
     )
     return CheckResult(
         ok,
-        f"180 deg, current J: pure retreat (|w| <= {rot:.1e} rad/s, Tz < 0: "
+        f"180 deg, current J: pure retreat (turned {rot:.1e} deg, Tz < 0: "
         f"{backs_off}) to depth {depth_180:.1f} m, then: {half.stop_reason}; "
         f"170 deg: current J backs off to {cur['max_depth_m']:.2f} m, mean J "
         f"turns in place (max depth {mm['max_depth_m']:.4f} m, "

@@ -1,0 +1,251 @@
+"""The ``vservo`` command: ``serve | lessons | run | check | bench``.
+
+Bad input (an unknown lesson or parameter, a value out of range, an unwritable output) is one
+clear line on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from app import __version__
+
+EXIT_FAILED = 1  # a check failed
+EXIT_USAGE = 2  # bad input
+
+
+class UsageError(Exception):
+    """Bad input from the user: printed as one line, exit status 2."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="vservo",
+        description="An interactive course in visual servo control. With no command: serve.",
+    )
+    parser.add_argument("--version", action="version", version=f"vservo {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    serve = sub.add_parser("serve", help="start the browser course (the default)")
+    serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    serve.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free)")
+    serve.add_argument("--lesson", help="open this lesson first")
+    serve.add_argument("--no-browser", action="store_true", help="do not open a browser")
+
+    sub.add_parser("lessons", help="list the lessons: id, section, title")
+
+    run = sub.add_parser("run", help="run a lesson headless and print its metrics")
+    run.add_argument("lesson", metavar="ID")
+    run.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a parameter (repeatable); `vservo run ID --help-params` lists them",
+    )
+    run.add_argument("--out", metavar="FILE", help="write the trace (.npz or .csv)")
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.add_argument("--help-params", action="store_true", help="list the lesson's parameters")
+
+    check = sub.add_parser("check", help="run the lessons' checks (all, or the given ids)")
+    check.add_argument("lessons", nargs="*", metavar="ID")
+
+    bench = sub.add_parser("bench", help="time the servo loop's iterations")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
+    bench.add_argument("--quick", action="store_true", help="fewer repetitions (noisier)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    command = args.command or "serve"
+    try:
+        if command == "serve":
+            return _serve(args)
+        if command == "lessons":
+            return _lessons()
+        if command == "run":
+            return _run(args)
+        if command == "check":
+            return _check(args.lessons)
+        if command == "bench":
+            return _bench(args)
+    except UsageError as err:
+        print(f"vservo: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+    raise AssertionError(command)
+
+
+def _serve(args) -> int:
+    print(
+        "vservo: the browser course is not built yet (it arrives with the viser front).\n"
+        "Meanwhile: `vservo lessons`, `vservo run 5d-resolved-rate`, `vservo check`."
+    )
+    return 0
+
+
+def _lesson(lesson_id: str):
+    from app.lesson import UnknownLesson, get_lesson
+
+    try:
+        return get_lesson(lesson_id)
+    except UnknownLesson as err:
+        raise UsageError(str(err)) from None
+
+
+def _lessons() -> int:
+    from app.lesson import all_lessons
+
+    rows = [(lesson.id, lesson.section, lesson.title) for lesson in all_lessons().values()]
+    widths = [max(len(r[i]) for r in rows + [("id", "section", "title")]) for i in range(3)]
+    for row in [("id", "section", "title"), *rows]:
+        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)))
+    return 0
+
+
+def _parse_settings(lesson, settings: list[str]) -> dict:
+    from app.lesson import ParamError
+
+    texts = {}
+    for item in settings:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"--set takes KEY=VALUE, got {item!r}")
+        texts[key.strip()] = value
+    try:
+        return lesson.resolve(texts=texts)
+    except ParamError as err:
+        raise UsageError(str(err)) from None
+
+
+def _check_out(out: str | None) -> Path | None:
+    if out is None:
+        return None
+    path = Path(out)
+    if path.suffix not in (".npz", ".csv"):
+        raise UsageError(f"--out {out}: a trace is written as .npz or .csv")
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise UsageError(f"--out {out}: is a directory")
+    if not parent.is_dir():
+        raise UsageError(f"--out {out}: the directory {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UsageError(f"--out {out}: not writable")
+    return path
+
+
+def _param_table(lesson) -> str:
+    lines = []
+    for p in lesson.params:
+        effect = "live" if p.live else "resets"
+        lines.append(
+            f"  {p.name:<26} {str(p.default):<26} {p.describe_range():<30} {effect:<6} {p.help}"
+        )
+    return "\n".join(lines)
+
+
+def _run(args) -> int:
+    from app.lesson import ParamError
+
+    lesson = _lesson(args.lesson)
+    if args.help_params:
+        print(f"{lesson.id} parameters (name, default, range, effect in the browser, help):")
+        print(_param_table(lesson))
+        return 0
+    params = _parse_settings(lesson, args.settings)
+    out = _check_out(args.out)
+    try:
+        loop = lesson.build(params)
+    except ParamError as err:
+        raise UsageError(str(err)) from None
+    trace = loop.run()
+    metrics = trace.metrics()
+    if out is not None:
+        try:
+            trace.save(out)
+        except OSError as err:
+            raise UsageError(f"--out {out}: {err.strerror or err}") from None
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "lesson": lesson.id,
+                    "params": params,
+                    "metrics": _jsonable(metrics),
+                    "out": str(out) if out else None,
+                }
+            )
+        )
+    else:
+        print(f"{lesson.id}: {lesson.title}")
+        for key, value in metrics.items():
+            print(f"  {key:<26} {_fmt(value)}")
+        if out is not None:
+            print(f"  {'trace':<26} {out}")
+    return 0
+
+
+def _jsonable(metrics: dict) -> dict:
+    return {
+        k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+        for k, v in metrics.items()
+    }
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def _check(ids: list[str]) -> int:
+    from app.lesson import all_lessons
+
+    lessons = [_lesson(i) for i in ids] if ids else list(all_lessons().values())
+    failed = total = 0
+    for lesson in lessons:
+        for check in lesson.checks:
+            total += 1
+            t0 = time.perf_counter()
+            try:
+                result = check.run()
+                ok, detail = result.ok, result.detail
+            except Exception as err:  # a crashing check is a failed check, with its reason
+                ok, detail = False, f"raised {type(err).__name__}: {err}"
+            failed += not ok
+            elapsed = time.perf_counter() - t0
+            print(
+                f"{'PASS' if ok else 'FAIL'}  {lesson.id}/{check.name}  ({elapsed:.2f} s)  "
+                f"{detail}",
+                flush=True,
+            )
+    print(f"{total - failed} passed, {failed} failed")
+    return EXIT_FAILED if failed else 0
+
+
+def _bench(args) -> int:
+    from benchmarks.ibvs_steps import machine, run_all
+
+    info = machine()
+    results = run_all(quick=args.quick)
+    if args.json:
+        print(json.dumps({**results, "machine": info}))
+        return 0
+    print("vservo bench: median per-iteration cost [us]")
+    print("  " + ", ".join(f"{k} {v}" for k, v in info.items()))
+    for key, value in results.items():
+        print(f"  {key:<24} {value:10.1f}")
+    print(
+        "  reference (same kind of machine): ViSP C++ 4 pts ~7-9 us, 100 pts ~90 us; "
+        "Corke's MVT 4 pts ~250 us"
+    )
+    return 0

@@ -1,0 +1,1 @@
+"""Speed measurements, run by ``vservo bench`` (never timed asserts in tests)."""
