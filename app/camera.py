@@ -17,6 +17,7 @@ perspective (16); scaled orthographic (17) and affine (18) slot in beside it.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -70,18 +71,33 @@ class Intrinsics:
         """Width over height."""
         return self.resolution_px[0] / self.resolution_px[1]
 
+    @cached_property
+    def _px_per_m(self) -> np.ndarray:
+        return 1.0 / np.asarray(self.pixel_size_m, dtype=float)
+
+    @cached_property
+    def _m_per_px(self) -> np.ndarray:
+        return np.asarray(self.pixel_size_m, dtype=float)
+
+    @cached_property
+    def _centre_px(self) -> np.ndarray:
+        return np.asarray(self.principal_point_px, dtype=float)
+
+    @cached_property
+    def _size_px(self) -> np.ndarray:
+        return np.asarray(self.resolution_px, dtype=float)
+
     def image_to_px(self, uv: np.ndarray) -> np.ndarray:
         """Image-plane coordinates (..., 2) [m] to pixels (..., 2)."""
-        return uv / np.asarray(self.pixel_size_m) + np.asarray(self.principal_point_px)
+        return uv * self._px_per_m + self._centre_px
 
     def px_to_image(self, px: np.ndarray) -> np.ndarray:
         """Pixels (..., 2) to image-plane coordinates (..., 2) [m]."""
-        return (px - np.asarray(self.principal_point_px)) * np.asarray(self.pixel_size_m)
+        return (px - self._centre_px) * self._m_per_px
 
     def in_image(self, px: np.ndarray) -> np.ndarray:
         """Boolean mask (...,): the pixel lies inside the sensor ``[0, w) x [0, h)``."""
-        w, h = self.resolution_px
-        return (px[..., 0] >= 0) & (px[..., 0] < w) & (px[..., 1] >= 0) & (px[..., 1] < h)
+        return np.all((px >= 0.0) & (px < self._size_px), axis=-1)
 
     def with_errors(
         self, focal_error: float = 0.0, principal_point_error_px: float = 0.0
@@ -160,8 +176,9 @@ class Camera:
         P_cam = np.asarray(P_cam, dtype=float).reshape(-1, 3)
         depth = P_cam[:, 2].copy()
         behind = ~(depth > MIN_DEPTH_M)
-        safe = np.where(behind[:, None], np.nan, P_cam)
-        uv = self.model.project_uv(safe, self.intrinsics.focal_m)
+        if behind.any():
+            P_cam = np.where(behind[:, None], np.nan, P_cam)
+        uv = self.model.project_uv(P_cam, self.intrinsics.focal_m)
         px = self.intrinsics.image_to_px(uv)
         outside = ~behind & ~self.intrinsics.in_image(px)
         return Projection(uv=uv, px=px, depth=depth, behind=behind, outside=outside)

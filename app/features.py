@@ -49,20 +49,20 @@ def jacobian_point_motion(
     u = uv[:, 0]
     v = uv[:, 1]
     inv_z = 1.0 / np.asarray(depth, dtype=float)
-    ju = J[0::2]
-    jv = J[1::2]
-    ju[:, 0] = lam * inv_z
-    ju[:, 1] = 0.0
-    ju[:, 2] = -u * inv_z
-    ju[:, 3] = -u * v / lam
-    ju[:, 4] = (lam * lam + u * u) / lam
-    ju[:, 5] = -v
-    jv[:, 0] = 0.0
-    jv[:, 1] = ju[:, 0]
-    jv[:, 2] = -v * inv_z
-    jv[:, 3] = -(lam * lam + v * v) / lam
-    jv[:, 4] = -ju[:, 3]
-    jv[:, 5] = u
+    uv_lam = u * v / lam
+    Jr = J.reshape(n, 12)  # row pairs side by side: [u-row | v-row] of each point
+    Jr[:, 0] = lam * inv_z
+    Jr[:, 1] = 0.0
+    Jr[:, 2] = -u * inv_z
+    Jr[:, 3] = -uv_lam
+    Jr[:, 4] = lam + u * u / lam
+    Jr[:, 5] = -v
+    Jr[:, 6] = 0.0
+    Jr[:, 7] = Jr[:, 0]
+    Jr[:, 8] = -v * inv_z
+    Jr[:, 9] = -lam - v * v / lam
+    Jr[:, 10] = uv_lam
+    Jr[:, 11] = u
     return J
 
 

@@ -41,6 +41,10 @@ __all__ = [
 KINDS = ("float", "int", "choice", "bool", "pose")
 
 
+def _article(kind: str) -> str:
+    return f"an {kind}" if kind[0] in "aeiou" else f"a {kind}"
+
+
 class ParamError(ValueError):
     """A parameter value or name that cannot be used; the message is for the user."""
 
@@ -98,7 +102,7 @@ class Param:
                 value = text
         except ValueError:
             raise ParamError(
-                f"{self.name}={text!r}: expected a {self.kind}, {self.describe_range()}"
+                f"{self.name}={text!r}: expected {_article(self.kind)}, {self.describe_range()}"
             ) from None
         return self.validate(value)
 
@@ -106,7 +110,7 @@ class Param:
         """The value, checked (and normalised) for this parameter."""
         if self.kind in ("float", "int"):
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise ParamError(f"{self.name}: expected a {self.kind}, got {value!r}")
+                raise ParamError(f"{self.name}: expected {_article(self.kind)}, got {value!r}")
             if self.kind == "int" and float(value) != int(value):
                 raise ParamError(f"{self.name}: expected a whole number, got {value!r}")
             value = int(value) if self.kind == "int" else float(value)

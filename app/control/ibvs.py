@@ -105,9 +105,7 @@ class ResolvedRateIbvs:
     def set_intrinsics(self, intrinsics: Intrinsics) -> None:
         """Change what the controller believes about the camera (calibration error)."""
         self.intrinsics = intrinsics
-        self._scale = np.asarray(intrinsics.pixel_size_m)
-        self._offset = np.asarray(intrinsics.principal_point_px)
-        self.desired_uv = (self.desired_px - self._offset) * self._scale
+        self.desired_uv = intrinsics.px_to_image(self.desired_px)
         self.f_desired = self.desired_uv.reshape(-1)
 
     def depths(self, true_depth: np.ndarray) -> np.ndarray:
@@ -123,7 +121,7 @@ class ResolvedRateIbvs:
         """The camera screw ``[T; Omega]`` [m/s, rad/s] in the camera frame, eq (55)."""
         s = self.settings
         lam = self.intrinsics.focal_m
-        uv = (features_px - self._offset) * self._scale
+        uv = self.intrinsics.px_to_image(features_px)
         e = self.f_desired - uv.reshape(-1)
         if s.jacobian == "desired":
             z_goal = self.goal_depth if s.depth != "fixed" else np.full(self.n, s.depth_value)

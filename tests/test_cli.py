@@ -1,0 +1,118 @@
+"""The CLI as a user types it: output, exit codes, bad input (one line, exit 2)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from app import trace as trace_io
+from app.cli import main
+
+
+def vservo(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "app", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_lessons_table(capsys) -> None:
+    assert main(["lessons"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split() == ["id", "section", "title"]
+    assert any(line.startswith("5d-resolved-rate") and "V-D" in line for line in out)
+
+
+def test_run_json_converges_on_the_panda_as_typed() -> None:
+    done = vservo("run", "5d-resolved-rate", "--json")
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["params"]["robot"] == "panda"
+    assert result["metrics"]["converged"] is True
+    assert result["metrics"]["final_position_error_mm"] < 2.0
+
+
+def test_run_table_and_trace_files(tmp_path, capsys) -> None:
+    for suffix in (".npz", ".csv"):
+        out = tmp_path / f"run{suffix}"
+        code = main(["run", "5d-resolved-rate", "--set", "robot=ideal", "--set", "gain=1",
+                     "--out", str(out)])  # fmt: skip
+        assert code == 0
+        text = capsys.readouterr().out
+        assert "converged" in text and str(out) in text
+        loaded = trace_io.load(out)
+        assert loaded.meta["params"]["gain"] == 1.0
+        assert loaded.meta["lesson"] == "5d-resolved-rate"
+        assert loaded.stop_reason == "converged"
+        assert loaded.q.shape[1] == 0  # the ideal device has no joints
+    a = trace_io.load(tmp_path / "run.npz")
+    b = trace_io.load(tmp_path / "run.csv")
+    np.testing.assert_array_equal(a.T_cam_target, b.T_cam_target)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["run", "5d-resolvd-rate"], "did you mean 5d-resolved-rate"),
+        (["run", "5d-resolved-rate", "--set", "gian=1"], "did you mean gain"),
+        (["run", "5d-resolved-rate", "--set", "gain=100"], "out of range: 0 to 10 1/s"),
+        (["run", "5d-resolved-rate", "--set", "gain=fast"], "expected a float"),
+        (["run", "5d-resolved-rate", "--set", "delay_frames=1.5"], "expected an int"),
+        (["run", "5d-resolved-rate", "--set", "robot=ur5"], "one of panda | ideal"),
+        (["run", "5d-resolved-rate", "--set", "start=1,2,3"], "6 numbers"),
+        (["run", "5d-resolved-rate", "--set", "gain"], "KEY=VALUE"),
+        (["run", "5d-resolved-rate", "--out", "/nonexistent/dir/t.npz"], "does not exist"),
+        (["run", "5d-resolved-rate", "--out", "trace.txt"], ".npz or .csv"),
+        (["check", "no-such-lesson"], "no lesson"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, message, capsys) -> None:
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_unwritable_out_as_typed(tmp_path) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    done = vservo("run", "5d-resolved-rate", "--out", str(locked / "t.npz"))
+    locked.chmod(0o700)
+    if done.returncode == 0:  # root ignores directory permissions
+        pytest.skip("running as root: permissions are not enforced")
+    assert done.returncode == 2 and "not writable" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_unwritable_out_is_refused_before_the_run(tmp_path, capsys) -> None:
+    a_file = tmp_path / "file"
+    a_file.write_text("")
+    assert main(["run", "5d-resolved-rate", "--out", str(a_file / "t.npz")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_a_stopped_run_reports_its_reason(capsys) -> None:
+    code = main(["run", "5d-resolved-rate", "--set", "robot=ideal", "--set", "jacobian=mean",
+                 "--set", "start=0,0,0.75,0,0,180", "--json"])  # fmt: skip
+    assert code == 0
+    metrics = json.loads(capsys.readouterr().out)["metrics"]
+    assert metrics["converged"] is False
+    assert "singular" in metrics["stop_reason"]
+
+
+def test_check_one_lesson_prints_one_line_per_check(capsys) -> None:
+    assert main(["check", "5d-resolved-rate"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert all(line.startswith("PASS  5d-resolved-rate/") for line in lines[:-1])
+    assert lines[-1] == f"{len(lines) - 1} passed, 0 failed"
+
+
+def test_help_params_lists_every_parameter(capsys) -> None:
+    assert main(["run", "5d-resolved-rate", "--help-params"]) == 0
+    out = capsys.readouterr().out
+    for name in ("gain", "delay_frames", "hand_eye_error_deg", "start"):
+        assert name in out

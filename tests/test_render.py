@@ -1,0 +1,59 @@
+"""The synthetic image shows the target where the camera model projects it."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from app import geometry as geo
+from app.camera import Camera, Intrinsics
+from app.render import Overlay, TargetRenderer
+from app.scene import square_target
+
+
+def _dark_blob_centroids(image: np.ndarray) -> np.ndarray:
+    grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    _, mask = cv2.threshold(grey, 60, 255, cv2.THRESH_BINARY_INV)
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask)
+    keep = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] > 20]
+    return centroids[keep]
+
+
+def test_dots_are_rendered_at_their_projections() -> None:
+    points = square_target(0.2)
+    camera = Camera(Intrinsics())
+    renderer = TargetRenderer(camera.intrinsics, points)
+    T = geo.pose_from_xyz_deg([0.05, -0.03, 0.9, 15, -10, 30])
+    image = renderer.render(T)
+    assert image.shape == (480, 640, 3) and image.dtype == np.uint8
+    expected = camera.project(geo.transform_points(T, points)).px
+    found = _dark_blob_centroids(image)
+    assert len(found) == 4
+    for p in expected:
+        # A projected circle's centroid is not the projected centre; at this range < 0.5 px.
+        assert np.min(np.linalg.norm(found - p, axis=1)) < 0.5
+
+
+def test_overlays_and_bad_states_do_not_crash() -> None:
+    points = square_target(0.2)
+    renderer = TargetRenderer(Intrinsics(), points)
+    behind = geo.pose_from_xyz_deg([0, 0, -1, 0, 0, 0])
+    overlay = Overlay(
+        features_px=np.array([[100.0, 100.0], [np.nan, 5.0], [1e9, 0.0], [320.0, 240.0]]),
+        desired_px=np.array([[110.0, 90.0], [200.0, 200.0], [300.0, 300.0], [330.0, 250.0]]),
+        trails_px=np.random.default_rng(0).uniform(0, 640, (10, 4, 2)),
+    )
+    image = renderer.render(behind, overlay)
+    assert image.shape == (480, 640, 3)
+    plain = renderer.render(behind)
+    assert np.any(image != plain), "the overlays must be drawn"
+
+
+def test_sensor_noise_is_seeded() -> None:
+    renderer = TargetRenderer(Intrinsics(), square_target(0.2))
+    T = geo.pose_from_xyz_deg([0, 0, 1, 0, 0, 0])
+    a = renderer.render(T, sensor_noise=5, rng=np.random.default_rng(1))
+    b = renderer.render(T, sensor_noise=5, rng=np.random.default_rng(1))
+    c = renderer.render(T)
+    np.testing.assert_array_equal(a, b)
+    assert 2 < np.std(a.astype(float) - c) < 8
