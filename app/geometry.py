@@ -171,8 +171,9 @@ def rotation_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
 
 def rotation_to_xyz(R: np.ndarray) -> np.ndarray:
     """Inverse of :func:`rotation_xyz`: ``[rx, ry, rz]`` [rad] with ``ry`` in [-pi/2, pi/2]."""
-    ry = np.arcsin(np.clip(R[0, 2], -1.0, 1.0))
-    if abs(R[0, 2]) < 1.0 - 1e-12:
+    cos_ry = float(np.hypot(R[0, 0], R[0, 1]))
+    ry = np.arctan2(R[0, 2], cos_ry)  # accurate near +/-90 deg, unlike arcsin
+    if cos_ry > 1e-12:
         rx = np.arctan2(-R[1, 2], R[2, 2])
         rz = np.arctan2(-R[0, 1], R[0, 0])
     else:  # gimbal lock: only rx +/- rz is defined; put it all in rx
