@@ -44,7 +44,10 @@ def jacobian_point_motion(
     """
     uv = np.asarray(uv, dtype=float).reshape(-1, 2)
     n = uv.shape[0]
-    J = np.empty((2 * n, 6)) if out is None else out
+    if out is not None and out.shape == (2 * n, 6) and out.flags.c_contiguous:
+        J = out
+    else:
+        J = np.empty((2 * n, 6))
     lam = focal_m
     u = uv[:, 0]
     v = uv[:, 1]
@@ -63,6 +66,9 @@ def jacobian_point_motion(
     Jr[:, 9] = -lam - v * v / lam
     Jr[:, 10] = uv_lam
     Jr[:, 11] = u
+    if out is not None and J is not out:
+        out[...] = J  # any other layout (or a wrong shape, which raises) gets a copy
+        return out
     return J
 
 

@@ -115,7 +115,9 @@ class ServoLoop:
         self.latency = LatencyLine(settings.delay_frames)
         self.k = 0  # samples taken
         self.stop_reason: str | None = None
-        self.recorder = TraceRecorder(dict(meta or {}))
+        self.recorder = TraceRecorder(
+            dict(meta or {}), scene.points_target.shape[0], scene.device.q.size
+        )
         self.recorder.meta.setdefault("tolerance_px", self._tolerance())
 
     # --- state the UI binds to ---------------------------------------------------------

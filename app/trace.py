@@ -222,9 +222,17 @@ def metrics(trace: Trace, tolerance_px: float | None = None) -> dict:
 class TraceRecorder:
     """Collects samples while a loop runs; :meth:`finish` makes the :class:`Trace`."""
 
-    def __init__(self, meta: dict):
+    def __init__(self, meta: dict, n_points: int = 0, n_joints: int = 0):
         self.meta = meta
         self.rows: dict[str, list] = {name: [] for name in ARRAYS}
+        # Shapes of one sample's fields, so that an empty trace still has honest shapes.
+        self._widths = {
+            "velocity_cam": 6,
+            "features_px": 2 * n_points,
+            "features_desired_px": 2 * n_points,
+            "depth": n_points,
+            "q": n_joints,
+        }
 
     def __len__(self) -> int:
         return len(self.rows["t"])
@@ -243,9 +251,8 @@ class TraceRecorder:
         for name in ARRAYS:
             values = self.rows[name]
             arrays[name] = np.asarray(values, dtype=float if name != "limited" else bool)
-        n = len(self)
-        if n == 0:  # a run stopped before its first sample: keep the shapes honest
+        if len(self) == 0:  # a run stopped before its first sample: keep the shapes honest
             arrays["T_cam_target"] = np.empty((0, 4, 4))
-            for name in ("velocity_cam", "features_px", "features_desired_px", "depth", "q"):
-                arrays[name] = np.empty((0, 0))
+            for name, width in self._widths.items():
+                arrays[name] = np.empty((0, width))
         return Trace(**arrays, stop_reason=stop_reason, meta=self.meta)

@@ -1,4 +1,4 @@
-"""Projection (eq 16), pixels, the image Jacobian (eqs 47-48, 53) and the pseudo-inverse (50, 52)."""
+"""Projection (eq 16), pixels, the image Jacobian (eqs 47, 48, 53), the pseudo-inverse (50, 52)."""
 
 from __future__ import annotations
 
@@ -134,8 +134,21 @@ def test_stack_unstack():
 # --- the image Jacobian ------------------------------------------------------------------
 
 
-def central_difference(f, h):
-    return (f(h) - f(-h)) / (2 * h)
+CAMERA = Camera(Intrinsics())
+
+
+def features_of_moving_points(P, v, s):
+    """Points carried by the screw v about the camera origin for s seconds, fixed camera."""
+    return stack(CAMERA.project(geo.transform_points(geo.exp_screw(v, s), P)).uv)
+
+
+def features_from_moving_camera(P, v, s):
+    """Static points seen from a camera moved by exp_screw(v, s): P' = exp(v s)^-1 P."""
+    return stack(CAMERA.project(geo.transform_points(geo.inverse(geo.exp_screw(v, s)), P)).uv)
+
+
+def central_difference(features, P, v, h=1e-5):
+    return (features(P, v, h) - features(P, v, -h)) / (2 * h)
 
 
 def test_jacobian_point_motion_is_eq_47_and_stacks_as_eq_48(rng):
@@ -151,44 +164,26 @@ def test_jacobian_point_motion_is_eq_47_and_stacks_as_eq_48(rng):
 
 def test_jacobian_point_motion_against_finite_difference(rng):
     """Points moving with the screw (T, Omega) relative to a fixed camera (eq 12)."""
-    cam = Camera(Intrinsics())
-    h = 1e-5
     for _ in range(10):
         P = points_in_front(rng, 4)
         v = rng.normal(size=6) * [0.2, 0.2, 0.2, 0.5, 0.5, 0.5]
-        J = jacobian_point_motion(cam.project(P).uv, P[:, 2], LAM)
-        fd = central_difference(
-            lambda s: stack(cam.project(geo.transform_points(geo.exp_screw(v, s), P)).uv), h
-        )
+        J = jacobian_point_motion(CAMERA.project(P).uv, P[:, 2], LAM)
+        fd = central_difference(features_of_moving_points, P, v)
         rel = np.linalg.norm(J @ v - fd) / np.linalg.norm(fd)
         assert rel < 1e-6, rel
 
 
 def test_jacobian_camera_motion_against_finite_difference(rng):
-    """Static points seen from a camera moving with body screw v: P' = exp(v h)^-1 P."""
-    cam = Camera(Intrinsics())
-    h = 1e-5
+    """Static points seen from a camera moving with body screw v."""
     for _ in range(10):
         P = points_in_front(rng, 4)
         v = rng.normal(size=6) * [0.2, 0.2, 0.2, 0.5, 0.5, 0.5]
-        J = jacobian_camera_motion(cam.project(P).uv, P[:, 2], LAM)
-        fd = central_difference(
-            lambda s: stack(
-                cam.project(geo.transform_points(geo.inverse(geo.exp_screw(v, s)), P)).uv
-            ),
-            h,
-        )
+        J = jacobian_camera_motion(CAMERA.project(P).uv, P[:, 2], LAM)
+        fd = central_difference(features_from_moving_camera, P, v)
         rel = np.linalg.norm(J @ v - fd) / np.linalg.norm(fd)
         assert rel < 1e-6, rel
-        # column by column, too (each DOF on its own)
-        for c in range(6):
-            e = np.eye(6)[c]
-            fd_c = central_difference(
-                lambda s, e=e: stack(
-                    cam.project(geo.transform_points(geo.inverse(geo.exp_screw(e, s)), P)).uv
-                ),
-                h,
-            )
+        for c in range(6):  # column by column, too (each DOF on its own)
+            fd_c = central_difference(features_from_moving_camera, P, np.eye(6)[c])
             assert np.linalg.norm(J[:, c] - fd_c) <= 1e-6 * np.linalg.norm(fd_c)
 
 
@@ -202,6 +197,17 @@ def test_camera_motion_jacobian_is_minus_point_motion(rng):
     out = np.empty((8, 6))
     assert jacobian_camera_motion(uv, P[:, 2], LAM, out=out) is out
     assert_allclose(out, Jc, atol=0)
+
+
+@pytest.mark.parametrize("layout", ["fortran", "column-slice"])
+def test_jacobian_out_buffer_of_any_layout(rng, layout):
+    P = points_in_front(rng, 4)
+    uv = uv_of(P)
+    ref = jacobian_point_motion(uv, P[:, 2], LAM)
+    out = np.zeros((8, 6), order="F") if layout == "fortran" else np.zeros((8, 12))[:, :6]
+    got = jacobian_point_motion(uv, P[:, 2], LAM, out=out)
+    assert got is out
+    assert_allclose(out, ref, atol=0)
 
 
 def visp_interaction_matrix(x, y, Z):
@@ -329,5 +335,11 @@ def test_pseudo_inverse_solve_raises_on_singular_matrices(rng):
         pseudo_inverse_solve(same, rng.normal(size=8))
     with pytest.raises(ServoFault):
         pseudo_inverse_solve(np.zeros((8, 6)), np.ones(8))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_pseudo_inverse_solve_reports_a_non_finite_jacobian_as_servo_fault(rng, bad):
+    J = rng.normal(size=(8, 6))
+    J[2, 3] = bad
     with pytest.raises(ServoFault, match="not finite"):
-        pseudo_inverse_solve(np.full((8, 6), np.nan), np.ones(8))
+        pseudo_inverse_solve(J, np.ones(8))

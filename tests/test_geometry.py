@@ -146,15 +146,15 @@ def test_rotation_xyz_gimbal_lock_round_trips_the_matrix(ry):
     assert_allclose(geo.rotation_xyz(*angles), R, atol=1e-15)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="rotation_to_xyz treats |R[0,2]| > 1 - 1e-12 as gimbal lock, i.e. every ry within "
-    "1.4e-6 rad (8e-5 deg) of +/-90 deg, and drops rz there: for ry = 90 deg - 1e-6 rad the "
-    "matrix round trip is off by 6.8e-7 (pose strings claim 1e-6 deg = 1.7e-8 rad)",
-)
-def test_rotation_xyz_round_trip_just_off_gimbal_lock():
-    R = geo.rotation_xyz(0.3, np.pi / 2 - 1e-6, -0.7)
-    assert_allclose(geo.rotation_xyz(*geo.rotation_to_xyz(R)), R, atol=1e-9)
+@pytest.mark.parametrize("offset", [1e-5, 1e-6, 1e-8, 1e-10])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_rotation_xyz_round_trip_just_off_gimbal_lock(offset, sign):
+    """Within 1.4e-6 rad of +/-90 deg an arcsin decomposition loses rz (6.8e-7 error at 1e-6)."""
+    ry = sign * (np.pi / 2 - offset)
+    R = geo.rotation_xyz(0.3, ry, -0.7)
+    angles = geo.rotation_to_xyz(R)
+    assert_allclose(geo.rotation_xyz(*angles), R, atol=1e-12)
+    assert angles[1] == pytest.approx(ry, abs=1e-12)
 
 
 def test_rpy_is_craig_zyx_and_round_trips(rng):

@@ -47,9 +47,9 @@ def pseudo_inverse_solve(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, floa
     k, m = J.shape
     tall = k >= m
     G = J.T @ J if tall else J @ J.T
+    if not np.isfinite(G).all():
+        raise ServoFault("the image Jacobian is not finite (a depth or a feature is NaN or inf)")
     w, V = np.linalg.eigh(G)
-    if not np.all(np.isfinite(w)):
-        raise ServoFault("the image Jacobian is not finite")
     if w[-1] <= 0.0 or w[0] <= w[-1] / SINGULAR_CONDITION**2:
         raise ServoFault(
             "the image Jacobian is singular (condition number "
