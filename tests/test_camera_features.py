@@ -162,28 +162,26 @@ def test_jacobian_point_motion_is_eq_47_and_stacks_as_eq_48(rng):
         assert_allclose(J[2 * i : 2 * i + 2], single, atol=0)
 
 
-def test_jacobian_point_motion_against_finite_difference(rng):
-    """Points moving with the screw (T, Omega) relative to a fixed camera (eq 12)."""
+@pytest.mark.parametrize(
+    ("jacobian", "moved_features"),
+    [
+        # Points moving with the screw (T, Omega) relative to a fixed camera (eq 12).
+        (jacobian_point_motion, features_of_moving_points),
+        # Static points seen from a camera moving with body screw v.
+        (jacobian_camera_motion, features_from_moving_camera),
+    ],
+    ids=["point-motion", "camera-motion"],
+)
+def test_jacobian_against_finite_difference(rng, jacobian, moved_features):
     for _ in range(10):
         P = points_in_front(rng, 4)
         v = rng.normal(size=6) * [0.2, 0.2, 0.2, 0.5, 0.5, 0.5]
-        J = jacobian_point_motion(CAMERA.project(P).uv, P[:, 2], LAM)
-        fd = central_difference(features_of_moving_points, P, v)
-        rel = np.linalg.norm(J @ v - fd) / np.linalg.norm(fd)
-        assert rel < 1e-6, rel
-
-
-def test_jacobian_camera_motion_against_finite_difference(rng):
-    """Static points seen from a camera moving with body screw v."""
-    for _ in range(10):
-        P = points_in_front(rng, 4)
-        v = rng.normal(size=6) * [0.2, 0.2, 0.2, 0.5, 0.5, 0.5]
-        J = jacobian_camera_motion(CAMERA.project(P).uv, P[:, 2], LAM)
-        fd = central_difference(features_from_moving_camera, P, v)
+        J = jacobian(CAMERA.project(P).uv, P[:, 2], LAM)
+        fd = central_difference(moved_features, P, v)
         rel = np.linalg.norm(J @ v - fd) / np.linalg.norm(fd)
         assert rel < 1e-6, rel
         for c in range(6):  # column by column, too (each DOF on its own)
-            fd_c = central_difference(features_from_moving_camera, P, np.eye(6)[c])
+            fd_c = central_difference(moved_features, P, np.eye(6)[c])
             assert np.linalg.norm(J[:, c] - fd_c) <= 1e-6 * np.linalg.norm(fd_c)
 
 
