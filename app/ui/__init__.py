@@ -1,0 +1,1 @@
+"""The browser front (viser). Only this package imports viser."""

@@ -1,0 +1,35 @@
+"""Text for viser's markdown: equations as MathML, and escaping of anything not ours.
+
+viser's markdown renders raw HTML and has no LaTeX: equations are converted to MathML
+(which Chromium renders), and every string that is not a trusted literal goes through
+:func:`escape` first.
+"""
+
+from __future__ import annotations
+
+import html
+
+import latex2mathml.converter
+
+from app.lesson import Equation
+
+__all__ = ["equation_markdown", "escape", "latex_to_mathml"]
+
+
+def escape(text: str) -> str:
+    """``text`` made inert in markdown-with-HTML: HTML escaped, markdown specials backslashed."""
+    out = html.escape(str(text), quote=True)
+    for ch in "\\`*_{}[]()#+-!|~>":
+        out = out.replace(ch, "\\" + ch)
+    return out
+
+
+def latex_to_mathml(latex: str, display: str = "block") -> str:
+    """MathML for one LaTeX formula (``display`` is "block" or "inline")."""
+    return latex2mathml.converter.convert(latex, display=display)
+
+
+def equation_markdown(eq: Equation) -> str:
+    """One equation as markdown: its tutorial number, the MathML, and its caption."""
+    caption = f"<br><small>{escape(eq.caption)}</small>" if eq.caption else ""
+    return f"**({escape(eq.number)})** {latex_to_mathml(eq.latex)}{caption}"

@@ -1,0 +1,50 @@
+"""Equations become MathML and user text is escaped before it reaches viser's markdown."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app import geometry as geo
+from app.lesson import all_lessons
+from app.ui.convert import wxyz_position
+from app.ui.text import equation_markdown, escape
+
+EQUATIONS = [
+    pytest.param(eq, id=f"{lesson.id}/({eq.number})")
+    for lesson in all_lessons().values()
+    for eq in lesson.equations
+]
+
+
+@pytest.mark.parametrize("eq", EQUATIONS)
+def test_every_lesson_equation_renders_as_mathml(eq) -> None:
+    md = equation_markdown(eq)
+    assert f"**({eq.number})**" in md
+    assert '<math xmlns="http://www.w3.org/1998/Math/MathML" display="block">' in md
+    assert "\\" not in md.split("<math", 1)[1].split("</math>")[0], "LaTeX left unconverted"
+
+
+def test_escape_makes_html_and_markdown_inert() -> None:
+    hostile = '<img src=x onerror="alert(1)"> **bold** [link](javascript:x)'
+    out = escape(hostile)
+    assert "<" not in out and ">" not in out and '"' not in out
+    assert "\\*\\*bold\\*\\*" in out and "\\[link\\]" in out
+
+
+def test_quaternion_order_is_wxyz() -> None:
+    T = geo.make_pose(geo.rotation_xyz(0.0, 0.0, np.pi / 2), [1.0, 2.0, 3.0])
+    wxyz, position = wxyz_position(T)
+    c = np.cos(np.pi / 4)
+    np.testing.assert_allclose(wxyz, [c, 0.0, 0.0, c], atol=1e-15)
+    np.testing.assert_allclose(position, [1.0, 2.0, 3.0])
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        R = geo.angle_axis_to_rotation(rng.normal(size=3))
+        w, x, y, z = wxyz_position(geo.make_pose(R))[0]
+        R_back = np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ])  # fmt: skip
+        np.testing.assert_allclose(R_back, R, atol=1e-12)
