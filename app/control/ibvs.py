@@ -117,6 +117,12 @@ class ResolvedRateIbvs:
             return self.goal_depth
         return np.full(self.n, self.settings.depth_value)
 
+    def goal_depths(self) -> np.ndarray:
+        """The depths the controller uses for the goal-feature Jacobian."""
+        if self.settings.depth == "fixed":
+            return np.full(self.n, self.settings.depth_value)
+        return self.goal_depth
+
     def command(self, features_px: np.ndarray, true_depth: np.ndarray) -> np.ndarray:
         """The camera screw ``[T; Omega]`` [m/s, rad/s] in the camera frame, eq (55)."""
         s = self.settings
@@ -124,13 +130,11 @@ class ResolvedRateIbvs:
         uv = self.intrinsics.px_to_image(features_px)
         e = self.f_desired - uv.reshape(-1)
         if s.jacobian == "desired":
-            z_goal = self.goal_depth if s.depth != "fixed" else np.full(self.n, s.depth_value)
-            J = jacobian_camera_motion(self.desired_uv, z_goal, lam, out=self._J)
+            J = jacobian_camera_motion(self.desired_uv, self.goal_depths(), lam, out=self._J)
         else:
             J = jacobian_camera_motion(uv, self.depths(true_depth), lam, out=self._J)
             if s.jacobian == "mean":
-                z_goal = self.goal_depth if s.depth != "fixed" else np.full(self.n, s.depth_value)
-                Jd = jacobian_camera_motion(self.desired_uv, z_goal, lam, out=self._Jd)
+                Jd = jacobian_camera_motion(self.desired_uv, self.goal_depths(), lam, out=self._Jd)
                 J += Jd
                 J *= 0.5
         x, self.condition = pseudo_inverse_solve(J, e)
