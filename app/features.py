@@ -84,3 +84,40 @@ def jacobian_camera_motion(
     J = jacobian_point_motion(uv, depth, focal_m, out)
     np.negative(J, out=J)
     return J
+
+
+class StackedJacobian:
+    """A fast evaluator of the stacked Jacobian (48) for ``n`` points and focal ``focal_m``.
+
+    Each point's row pair is a linear map of its monomials ``[1/z, u/z, v/z, uv, u^2, v^2,
+    u, v, 1]``: one small matrix product instead of a dozen column writes. ``sign`` +1 gives
+    :func:`jacobian_point_motion`, -1 :func:`jacobian_camera_motion` (equal to them to
+    rounding; the functions above are the readable reference).
+    """
+
+    def __init__(self, n: int, focal_m: float, sign: float = -1.0):
+        lam = float(focal_m)
+        C = np.zeros((9, 12))  # monomial -> [u-row | v-row] coefficients, eq (47)
+        C[0, 0] = C[0, 7] = lam  # lambda / z
+        C[1, 2] = C[2, 8] = -1.0  # -u/z, -v/z
+        C[3, 3], C[3, 10] = -1.0 / lam, 1.0 / lam  # -uv/lambda, uv/lambda
+        C[4, 4], C[8, 4] = 1.0 / lam, lam  # (lambda^2 + u^2) / lambda
+        C[5, 9], C[8, 9] = -1.0 / lam, -lam  # (-lambda^2 - v^2) / lambda
+        C[7, 5], C[6, 11] = -1.0, 1.0  # -v, u
+        self.n = n
+        self.focal_m = lam
+        self._C = sign * C
+        self._M = np.empty((n, 9))
+        self._M[:, 8] = 1.0
+        self._out = np.empty((2 * n, 6))
+
+    def __call__(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """The (2n,6) Jacobian at ``uv`` (n,2) [m] and ``depth`` (n,) [m] (a reused buffer)."""
+        M = self._M
+        np.divide(1.0, depth, out=M[:, 0])
+        np.multiply(uv, M[:, :1], out=M[:, 1:3])
+        np.multiply(uv[:, 0], uv[:, 1], out=M[:, 3])
+        np.multiply(uv, uv, out=M[:, 4:6])
+        M[:, 6:8] = uv
+        np.matmul(M, self._C, out=self._out.reshape(self.n, 12))
+        return self._out

@@ -341,3 +341,14 @@ def test_pseudo_inverse_solve_reports_a_non_finite_jacobian_as_servo_fault(rng, 
     J[2, 3] = bad
     with pytest.raises(ServoFault, match="not finite"):
         pseudo_inverse_solve(J, np.ones(8))
+
+
+@pytest.mark.parametrize("n", [1, 4, 25])
+def test_stacked_jacobian_equals_the_reference_functions(rng, n):
+    from app.features import StackedJacobian
+
+    P = points_in_front(rng, n)
+    uv = uv_of(P)
+    for sign, reference in ((1.0, jacobian_point_motion), (-1.0, jacobian_camera_motion)):
+        fast = StackedJacobian(n, LAM, sign)
+        assert_allclose(fast(uv, P[:, 2]), reference(uv, P[:, 2], LAM), rtol=1e-13, atol=1e-18)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.camera import Intrinsics
-from app.features import jacobian_camera_motion
+from app.features import StackedJacobian
 
 __all__ = [
     "DEPTH_CHOICES",
@@ -97,14 +97,14 @@ class ResolvedRateIbvs:
         self.goal_depth = np.asarray(goal_depth, dtype=float).reshape(-1)
         self.settings = settings or IbvsSettings()
         self.n = self.desired_px.shape[0]
-        self._J = np.empty((2 * self.n, 6))
-        self._Jd = np.empty((2 * self.n, 6))
         self.set_intrinsics(intrinsics)
         self.condition = float("nan")  # cond(J) of the last command
 
     def set_intrinsics(self, intrinsics: Intrinsics) -> None:
         """Change what the controller believes about the camera (calibration error)."""
         self.intrinsics = intrinsics
+        self._jacobian = StackedJacobian(self.n, intrinsics.focal_m)  # camera-motion sign
+        self._jacobian_goal = StackedJacobian(self.n, intrinsics.focal_m)
         self.desired_uv = intrinsics.px_to_image(self.desired_px)
         self.f_desired = self.desired_uv.reshape(-1)
 
@@ -126,16 +126,13 @@ class ResolvedRateIbvs:
     def command(self, features_px: np.ndarray, true_depth: np.ndarray) -> np.ndarray:
         """The camera screw ``[T; Omega]`` [m/s, rad/s] in the camera frame, eq (55)."""
         s = self.settings
-        lam = self.intrinsics.focal_m
         uv = self.intrinsics.px_to_image(features_px)
         e = self.f_desired - uv.reshape(-1)
         if s.jacobian == "desired":
-            J = jacobian_camera_motion(self.desired_uv, self.goal_depths(), lam, out=self._J)
+            J = self._jacobian_goal(self.desired_uv, self.goal_depths())
         else:
-            J = jacobian_camera_motion(uv, self.depths(true_depth), lam, out=self._J)
+            J = self._jacobian(uv, self.depths(true_depth))
             if s.jacobian == "mean":
-                Jd = jacobian_camera_motion(self.desired_uv, self.goal_depths(), lam, out=self._Jd)
-                J += Jd
-                J *= 0.5
+                J = 0.5 * (J + self._jacobian_goal(self.desired_uv, self.goal_depths()))
         x, self.condition = pseudo_inverse_solve(J, e)
         return s.gain * x
