@@ -24,6 +24,8 @@ DESIRED = (90, 220, 90)  # green: the taught image
 TRAIL = (40, 120, 200)
 ERROR = (60, 60, 230)  # red: error vectors f_d - f
 WARNING = (0, 0, 255)
+SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
+SUB = 1 << SHIFT
 
 
 @dataclass
@@ -134,26 +136,25 @@ class TargetRenderer:
         def pt(p) -> tuple[int, int] | None:
             if not np.all(np.isfinite(p)) or np.any(np.abs(p) > 1e5):
                 return None
-            return (int(round(p[0] * 16)), int(round(p[1] * 16)))  # 4 bits of sub-pixel
+            return (int(round(p[0] * SUB)), int(round(p[1] * SUB)))
 
-        shift = 4
         if overlay.trails_px is not None and len(overlay.trails_px) > 1:
             trails = np.asarray(overlay.trails_px, dtype=float)
             for i in range(trails.shape[1]):
                 path = trails[:, i]
                 path = path[np.all(np.isfinite(path), axis=1)]
                 if len(path) > 1:
-                    poly = np.round(path * 16).astype(np.int32).reshape(-1, 1, 2)
-                    cv2.polylines(image, [poly], False, TRAIL, 1, cv2.LINE_AA, shift)
+                    poly = np.round(path * SUB).astype(np.int32).reshape(-1, 1, 2)
+                    cv2.polylines(image, [poly], False, TRAIL, 1, cv2.LINE_AA, SHIFT)
         if overlay.desired_px is not None:
             for p in overlay.desired_px:
                 if (c := pt(p)) is not None:
-                    cv2.circle(image, c, 9 * 16, DESIRED, 2, cv2.LINE_AA, shift)
+                    cv2.circle(image, c, 9 * SUB, DESIRED, 2, cv2.LINE_AA, SHIFT)
         if overlay.features_px is not None:
             for i, p in enumerate(overlay.features_px):
                 c = pt(p)
                 if c is None:
                     continue
                 if overlay.desired_px is not None and (d := pt(overlay.desired_px[i])) is not None:
-                    cv2.line(image, c, d, ERROR, 1, cv2.LINE_AA, shift)
-                cv2.circle(image, c, 5 * 16, CURRENT, -1, cv2.LINE_AA, shift)
+                    cv2.line(image, c, d, ERROR, 1, cv2.LINE_AA, SHIFT)
+                cv2.circle(image, c, 5 * SUB, CURRENT, -1, cv2.LINE_AA, SHIFT)

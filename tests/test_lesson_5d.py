@@ -110,3 +110,17 @@ def test_bad_values_are_refused_with_the_range() -> None:
         LESSON.resolve({"jacobian": "inverse"})
     with pytest.raises(ParamError, match="did you mean gain"):
         LESSON.resolve(texts={"gian": "1"})
+
+
+def test_goal_jacobian_follows_a_live_depth_change() -> None:
+    """The constant goal Jacobian is cached, and recomputed when its depths change."""
+    params = LESSON.resolve({"robot": "ideal", "jacobian": "desired", "depth": "fixed"})
+    loop = LESSON.build(params)
+    obs = loop.scene.observe()
+    v1 = loop.controller.command(obs.projection.px, obs.projection.depth)
+    LESSON.configure(loop, {**params, "depth_value": 2.0})
+    v2 = loop.controller.command(obs.projection.px, obs.projection.depth)
+    fresh = LESSON.build({**params, "depth_value": 2.0})
+    v3 = fresh.controller.command(obs.projection.px, obs.projection.depth)
+    assert not np.allclose(v1, v2)
+    np.testing.assert_array_equal(v2, v3)

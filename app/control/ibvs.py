@@ -104,7 +104,8 @@ class ResolvedRateIbvs:
         """Change what the controller believes about the camera (calibration error)."""
         self.intrinsics = intrinsics
         self._jacobian = StackedJacobian(self.n, intrinsics.focal_m)  # camera-motion sign
-        self._jacobian_goal = StackedJacobian(self.n, intrinsics.focal_m)
+        self._jacobian_goal = StackedJacobian(self.n, intrinsics.focal_m)  # its own buffer
+        self._goal_J: tuple[tuple, np.ndarray] | None = None  # (depth key, J at the goal)
         self.desired_uv = intrinsics.px_to_image(self.desired_px)
         self.f_desired = self.desired_uv.reshape(-1)
 
@@ -123,16 +124,25 @@ class ResolvedRateIbvs:
             return np.full(self.n, self.settings.depth_value)
         return self.goal_depth
 
+    def goal_jacobian(self) -> np.ndarray:
+        """J at the desired features: constant, recomputed only when its depths change."""
+        fixed = self.settings.depth == "fixed"
+        key = (fixed, self.settings.depth_value if fixed else None)
+        if self._goal_J is None or self._goal_J[0] != key:
+            J = self._jacobian_goal(self.desired_uv, self.goal_depths())
+            self._goal_J = (key, J)
+        return self._goal_J[1]
+
     def command(self, features_px: np.ndarray, true_depth: np.ndarray) -> np.ndarray:
         """The camera screw ``[T; Omega]`` [m/s, rad/s] in the camera frame, eq (55)."""
         s = self.settings
         uv = self.intrinsics.px_to_image(features_px)
         e = self.f_desired - uv.reshape(-1)
         if s.jacobian == "desired":
-            J = self._jacobian_goal(self.desired_uv, self.goal_depths())
+            J = self.goal_jacobian()
         else:
             J = self._jacobian(uv, self.depths(true_depth))
             if s.jacobian == "mean":
-                J = 0.5 * (J + self._jacobian_goal(self.desired_uv, self.goal_depths()))
+                J = 0.5 * (J + self.goal_jacobian())
         x, self.condition = pseudo_inverse_solve(J, e)
         return s.gain * x
