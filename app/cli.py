@@ -86,10 +86,34 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _serve(args) -> int:
-    print(
-        "vservo: the browser course is not built yet (it arrives with the viser front).\n"
-        "Meanwhile: `vservo lessons`, `vservo run 5d-resolved-rate`, `vservo check`."
-    )
+    """Serve the course until Ctrl-C (SIGINT) or SIGTERM; the URL is printed first."""
+    import signal
+    import threading
+    import webbrowser
+
+    host = getattr(args, "host", "127.0.0.1")
+    port = getattr(args, "port", 8080)
+    lesson_id = getattr(args, "lesson", None)
+    if not 0 <= port <= 65535:
+        raise UsageError(f"--port {port}: expected 0 to 65535 (0 = any free port)")
+    if lesson_id:
+        _lesson(lesson_id)  # an unknown id is a usage error, before anything starts
+    from app.ui.server import Course
+
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    try:
+        course = Course(host, port, lesson_id)
+    except OSError as err:
+        raise UsageError(f"cannot serve on {host}:{port}: {err}") from None
+    print(f"vservo: the course is at {course.url}  (Ctrl-C stops it)", flush=True)
+    if not getattr(args, "no_browser", False):
+        webbrowser.open(course.url)
+    while not stop.wait(0.5):
+        pass
+    course.stop()
+    print("vservo: stopped", flush=True)
     return 0
 
 

@@ -26,6 +26,7 @@ ERROR = (60, 60, 230)  # red: error vectors f_d - f
 WARNING = (0, 0, 255)
 SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
 SUB = 1 << SHIFT
+OUTSIDE_INSET = 6.0  # [px] how far inside the border an outside-feature arrow ends
 
 
 @dataclass
@@ -158,3 +159,29 @@ class TargetRenderer:
                 if overlay.desired_px is not None and (d := pt(overlay.desired_px[i])) is not None:
                     cv2.line(image, c, d, ERROR, 1, cv2.LINE_AA, SHIFT)
                 cv2.circle(image, c, 5 * SUB, CURRENT, -1, cv2.LINE_AA, SHIFT)
+            TargetRenderer._mark_outside(image, overlay.features_px)
+
+    @staticmethod
+    def _mark_outside(image: np.ndarray, features_px: np.ndarray) -> None:
+        """A red arrow at the border pointing to each (finite) feature outside the image."""
+        h, w = image.shape[:2]
+        centre = np.array([w / 2.0, h / 2.0])
+        for p in np.asarray(features_px, dtype=float).reshape(-1, 2):
+            if not np.all(np.isfinite(p)) or (0 <= p[0] < w and 0 <= p[1] < h):
+                continue
+            direction = p - centre
+            # Where the ray from the centre toward p leaves the image, OUTSIDE_INSET px inside.
+            half = centre - OUTSIDE_INSET
+            scale = float(np.min(np.abs(half / np.where(direction == 0, 1e-12, direction))))
+            tip = centre + direction * scale
+            tail = tip - direction / np.linalg.norm(direction) * 28.0
+            cv2.arrowedLine(
+                image,
+                (int(tail[0] * SUB), int(tail[1] * SUB)),
+                (int(tip[0] * SUB), int(tip[1] * SUB)),
+                WARNING,
+                3,
+                cv2.LINE_AA,
+                SHIFT,
+                0.4,
+            )

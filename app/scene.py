@@ -40,12 +40,25 @@ class EyeInHandScene:
     """A camera on the end-effector of ``device`` looking at a static target."""
 
     def __init__(
-        self, device: Device, camera: Camera, T_world_target: np.ndarray, points_target: np.ndarray
+        self,
+        device: Device,
+        camera: Camera,
+        T_world_target: np.ndarray,
+        points_target: np.ndarray,
+        T_cam_target_goal: np.ndarray | None = None,
     ):
         self.device = device
         self.camera = camera
         self.T_world_target = np.array(T_world_target, dtype=float)
         self.points_target = np.array(points_target, dtype=float).reshape(-1, 3)
+        # Where the desired image was taught (None if the lesson has no goal pose).
+        self.T_cam_target_goal = None if T_cam_target_goal is None else np.array(T_cam_target_goal)
+
+    def T_world_cam_goal(self) -> np.ndarray | None:
+        """The camera pose at the goal, in the world (None if there is no goal pose)."""
+        if self.T_cam_target_goal is None:
+            return None
+        return self.T_world_target @ geo.inverse(self.T_cam_target_goal)
 
     def T_cam_target(self) -> np.ndarray:
         return geo.inverse(self.device.T_world_cam()) @ self.T_world_target

@@ -174,7 +174,7 @@ def build(params) -> ServoLoop:
     if not goal_view.ok:
         raise ParamError("goal: the target is not fully in view of the camera at the goal pose")
     device = _device(params)
-    scene = EyeInHandScene(device, camera, device.T_world_cam() @ start, points)
+    scene = EyeInHandScene(device, camera, device.T_world_cam() @ start, points, goal)
     controller = ResolvedRateIbvs(goal_view.px, goal_view.depth, camera.intrinsics)
     meta = {
         "lesson": ID,

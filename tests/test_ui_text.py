@@ -48,3 +48,21 @@ def test_quaternion_order_is_wxyz() -> None:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ])  # fmt: skip
         np.testing.assert_allclose(R_back, R, atol=1e-12)
+
+
+def test_matrix_brackets_are_stretchy_fences_around_their_own_row() -> None:
+    import xml.etree.ElementTree as ET
+
+    from app.ui.text import latex_to_mathml
+
+    mathml = latex_to_mathml(
+        r"\begin{bmatrix} u \\ v \end{bmatrix} = \begin{pmatrix} 1 & 0 \end{pmatrix}"
+    )
+    root = ET.fromstring(mathml)  # still well-formed XML
+    ns = "{http://www.w3.org/1998/Math/MathML}"
+    fences = [mo for mo in root.iter(f"{ns}mo") if mo.get("stretchy") == "true"]
+    assert [mo.text for mo in fences] == ["[", "]", "(", ")"]
+    for row in root.iter(f"{ns}mrow"):
+        kids = list(row)
+        if kids and kids[0].get("fence") == "true":
+            assert [k.tag for k in kids] == [f"{ns}mo", f"{ns}mtable", f"{ns}mo"]

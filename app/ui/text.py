@@ -24,9 +24,21 @@ def escape(text: str) -> str:
     return out
 
 
+# latex2mathml writes a matrix's brackets as plain operators beside the table, which Chromium
+# does not stretch; each bracketed table becomes its own row with stretchy fences.
+_FENCES = (("&#x0005B;", "&#x0005D;"), ("&#x00028;", "&#x00029;"), ("&#x0007C;", "&#x0007C;"))
+_FENCE = '<mo fence="true" stretchy="true" symmetric="true">{}</mo>'
+
+
 def latex_to_mathml(latex: str, display: str = "block") -> str:
     """MathML for one LaTeX formula (``display`` is "block" or "inline")."""
-    return latex2mathml.converter.convert(latex, display=display)
+    mathml = latex2mathml.converter.convert(latex, display=display)
+    for left, right in _FENCES:
+        mathml = mathml.replace(f"<mo>{left}</mo><mtable>", f"<mrow>{_FENCE.format(left)}<mtable>")
+        mathml = mathml.replace(
+            f"</mtable><mo>{right}</mo>", f"</mtable>{_FENCE.format(right)}</mrow>"
+        )
+    return mathml
 
 
 def equation_markdown(eq: Equation) -> str:

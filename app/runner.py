@@ -1,0 +1,390 @@
+"""A lesson running in real time: its loop in a worker thread, driven from any other thread.
+
+The UI (or a test) only hands values to the runner: :meth:`LessonRunner.set_param`,
+:meth:`~LessonRunner.play`, :meth:`~LessonRunner.pause`, :meth:`~LessonRunner.step_once`,
+:meth:`~LessonRunner.reset`, :meth:`~LessonRunner.set_speed`. The worker applies them before
+its next tick: live parameters through the lesson's ``configure``, the others (those that
+define the start) by building a new run. A storm of slider events therefore coalesces to the
+latest value, and no callback ever runs the simulation.
+
+The worker ticks at the loop's sample period divided by ``speed`` (wall clock), and after a
+tick (at most ``max_fps`` times a second) or any change it hands a :class:`Snapshot` to the
+``sink``. Nothing here imports viser: the same runner serves a browser tab or a test.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from app.lesson import Lesson, ParamError
+from app.render import Overlay, TargetRenderer
+
+__all__ = ["SPEEDS", "LessonRunner", "Snapshot"]
+
+log = logging.getLogger(__name__)
+
+SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # multiples of real time offered to the student
+TRAIL_SAMPLES = 200  # image-plane trails show this many past samples
+STEP_CHECK_PERIOD = 0.25  # [s] how often the current guided step's condition is evaluated
+MAX_CATCH_UP = 0.25  # [s] after a stall longer than this the schedule restarts from now
+
+
+@dataclass
+class Snapshot:
+    """What a view of a running lesson needs, taken between two ticks (poses 4x4, world)."""
+
+    lesson_id: str
+    revision: int  # counts the runs of this runner: a new value means a new run (reset)
+    k: int  # samples taken
+    t: float  # [s] time of the next sample
+    period: float  # [s] sample period T
+    speed: float  # multiple of real time
+    playing: bool
+    stop_reason: str | None  # None while the run goes on
+    error_norm: float  # [px] ||f_d - f|| at the latest sample (nan before the first)
+    tolerance_px: float  # [px] the convergence threshold in force
+    T_world_cam: np.ndarray
+    T_world_ee: np.ndarray
+    q: np.ndarray  # [rad] joint positions (empty for the ideal device)
+    T_world_target: np.ndarray
+    points_target: np.ndarray  # (N,3) [m] the feature points in the target frame
+    target_texture_bgr: np.ndarray  # the target's texture (square, BGR)
+    target_side_m: float  # [m] side of the textured target plane
+    T_world_cam_goal: np.ndarray | None
+    fov_y: float  # [rad] vertical field of view of the (true) camera
+    aspect: float  # width / height
+    camera_path_world: np.ndarray  # (M,3) [m] camera positions since the start
+    image_rgb: np.ndarray | None  # the camera image with overlays, RGB uint8
+    history: dict[str, np.ndarray]  # t, error_norm, velocity_cam (M,6), depth (M,N)
+    current_step: int
+    steps_done: tuple[bool, ...]
+    notice: str = ""  # a message for the student (e.g. why a change was refused)
+    reverted: dict[str, Any] = field(default_factory=dict)  # params put back to these values
+
+    @property
+    def converged(self) -> bool:
+        return self.stop_reason == "converged"
+
+    def status(self) -> str:
+        """One line: time, samples, error, and converged / running / the stop reason."""
+        error = "–" if not np.isfinite(self.error_norm) else f"{self.error_norm:.2f} px"
+        if self.stop_reason is None:
+            state = "running" if self.playing else "paused"
+        elif self.converged:
+            state = f"converged (below {self.tolerance_px:.3g} px)"
+        else:
+            state = f"stopped: {self.stop_reason}"
+        return f"t = {self.t:.2f} s · k = {self.k} · ‖e‖ = {error} · {state}"
+
+
+class LessonRunner:
+    """One lesson's run, stepped in real time by its own thread; see the module docstring.
+
+    ``values``: initial parameter values (the rest are the lesson's defaults); a bad value
+    raises :class:`~app.lesson.ParamError` here, before any thread starts.
+    ``sink(snapshot)`` is called from the worker thread.
+    """
+
+    def __init__(
+        self,
+        lesson: Lesson,
+        values: Mapping[str, Any] | None = None,
+        sink: Callable[[Snapshot], None] | None = None,
+        max_fps: float = 30.0,
+    ):
+        self.lesson = lesson
+        self.params = lesson.resolve(values)
+        self.loop = lesson.build(self.params)
+        self.sink = sink
+        self.max_fps = max_fps
+        self.speed = 1.0
+        self.playing = False
+        self.revision = 0
+        self.current_step = 0
+        self.steps_done = [False] * len(lesson.steps)
+        self.lock = threading.Lock()  # held while the worker changes the loop
+        self._cv = threading.Condition()
+        self._pending: dict[str, Any] = {}
+        self._commands: list[str] = []
+        self._closed = False
+        self._notice = ""
+        self._reverted: dict[str, Any] = {}
+        self._new_run()
+        self._thread = threading.Thread(
+            target=self._work, name=f"vservo-runner-{lesson.id}", daemon=True
+        )
+        self._thread.start()
+
+    # --- commands (any thread) -----------------------------------------------------------
+    def set_param(self, name: str, value: Any) -> None:
+        """Hand a new value to the loop (validated now, applied before the next tick)."""
+        value = self.lesson.param(name).validate(value)
+        self._send(param=(name, value))
+
+    def play(self) -> None:
+        """Run in real time (a stopped run starts again from its start)."""
+        self._send("play")
+
+    def pause(self) -> None:
+        self._send("pause")
+
+    def step_once(self) -> None:
+        """Pause and take exactly one sample."""
+        self._send("step")
+
+    def reset(self) -> None:
+        """A new run from the start with the current parameters (keeps play/pause)."""
+        self._send("reset")
+
+    def set_speed(self, speed: float) -> None:
+        if not SPEEDS[0] <= float(speed) <= SPEEDS[-1]:
+            raise ParamError(f"speed must be between x{SPEEDS[0]:g} and x{SPEEDS[-1]:g}")
+        self._send(speed=float(speed))
+
+    def set_step(self, index: int) -> None:
+        """The guided step the student is on (its condition is the one evaluated)."""
+        self._send(step_index=max(0, min(int(index), len(self.lesson.steps) - 1)))
+
+    def refresh(self) -> None:
+        """Ask for a snapshot now (e.g. for a view that has just been drawn)."""
+        self._send("refresh")
+
+    def close(self, timeout: float = 5.0) -> None:
+        """Stop the worker thread and wait for it."""
+        with self._cv:
+            self._closed = True
+            self._cv.notify()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    def trace_csv(self) -> str:
+        """The run so far as CSV text (safe from any thread)."""
+        with self.lock:
+            return self.loop.trace().to_csv()
+
+    def _send(
+        self,
+        command: str | None = None,
+        param: tuple[str, Any] | None = None,
+        speed: float | None = None,
+        step_index: int | None = None,
+    ) -> None:
+        with self._cv:
+            if command:
+                self._commands.append(command)
+            if param:
+                self._pending[param[0]] = param[1]
+            if speed is not None:
+                self._pending["__speed__"] = speed
+            if step_index is not None:
+                self._pending["__step__"] = step_index
+            self._cv.notify()
+
+    # --- the worker ----------------------------------------------------------------------
+    def _work(self) -> None:
+        deadline = time.monotonic()
+        last_publish = -1.0
+        last_step_check = -1.0
+        self._publish()
+        while True:
+            with self._cv:
+                running = self.playing and not self.loop.stopped
+                if not (self._pending or self._commands or self._closed):
+                    timeout = max(0.0, deadline - time.monotonic()) if running else None
+                    if timeout is None or timeout > 0:
+                        self._cv.wait(timeout)
+                if self._closed:
+                    return
+                pending, self._pending = self._pending, {}
+                commands, self._commands = self._commands, []
+            changed = bool(pending or commands)
+            ticks = self._apply(pending, commands)
+            now = time.monotonic()
+            if self.playing and not self.loop.stopped:
+                if now >= deadline:
+                    ticks += 1
+                    step = self.loop.settings.period / self.speed
+                    deadline = deadline + step if now - deadline < MAX_CATCH_UP else now + step
+            else:
+                deadline = now
+            for _ in range(ticks):
+                with self.lock:
+                    self.loop.step()
+            stopped_now = ticks > 0 and self.loop.stopped
+            if ticks and (now - last_step_check >= STEP_CHECK_PERIOD or stopped_now):
+                changed |= self._check_step()
+                last_step_check = now
+            if changed or stopped_now or (ticks and now - last_publish >= 1.0 / self.max_fps):
+                self._publish()
+                last_publish = now
+
+    def _apply(self, pending: dict[str, Any], commands: list[str]) -> int:
+        """Apply the inbox; the number of single steps asked for."""
+        if "__speed__" in pending:
+            self.speed = pending.pop("__speed__")
+        if "__step__" in pending:
+            self.current_step = pending.pop("__step__")
+        ticks = 0
+        rebuild = "reset" in commands
+        if pending:
+            old = dict(self.params)
+            self.params.update(pending)
+            starts_anew = any(not self.lesson.param(n).live for n in pending)
+            try:
+                if starts_anew:
+                    self._rebuild()
+                    rebuild = False
+                else:
+                    with self.lock:
+                        self.lesson.configure(self.loop, self.params)
+            except (ParamError, ValueError) as err:
+                self._reverted = {n: old[n] for n in pending}
+                self.params = old
+                self._notice = f"not applied: {err}"
+        for command in commands:
+            if command == "play":
+                if self.loop.stopped:
+                    rebuild = True
+                self.playing = True
+            elif command == "pause":
+                self.playing = False
+            elif command == "step":
+                self.playing = False
+                if self.loop.stopped:
+                    self._notice = "the run has stopped: press Reset (or Play) to run again"
+                else:
+                    ticks += 1
+        if rebuild:
+            self._rebuild()
+        return ticks
+
+    def _rebuild(self) -> None:
+        loop = self.lesson.build(self.params)  # may raise ParamError: the old run stays
+        with self.lock:
+            self.loop = loop
+        self._new_run()
+
+    def _new_run(self) -> None:
+        self.revision += 1
+        self._notice = ""
+        scene = self.loop.scene
+        self._renderer = TargetRenderer(scene.camera.intrinsics, scene.points_target)
+
+    def _check_step(self) -> bool:
+        i = self.current_step
+        step = self.lesson.steps[i] if self.lesson.steps else None
+        if step is None or step.done is None or self.steps_done[i]:
+            return False
+        try:
+            met = bool(step.done(self.loop, self.params))
+        except Exception:  # a condition that cannot be evaluated yet is not met
+            log.debug("step condition %s failed", step.title, exc_info=True)
+            met = False
+        self.steps_done[i] = met
+        return met
+
+    def _publish(self) -> None:
+        if self.sink is None:
+            return
+        try:
+            snapshot = self.snapshot()
+            self._reverted = {}
+            self.sink(snapshot)
+        except Exception:  # a view that fails must not stop the loop
+            log.exception("publishing a snapshot of %s failed", self.lesson.id)
+
+    # --- snapshots -----------------------------------------------------------------------
+    def snapshot(self, with_image: bool = True) -> Snapshot:
+        """The state of the run now (call from the worker, or hold :attr:`lock`)."""
+        loop = self.loop
+        scene = loop.scene
+        device = scene.device
+        rec = loop.recorder
+        intrinsics = scene.camera.intrinsics
+        errors = rec.rows["error_norm"]
+        n = scene.points_target.shape[0]
+        T_cam_targets = rec.latest("T_cam_target").reshape(-1, 4, 4)
+        path = [device.T_world_cam()[:3, 3]]
+        if len(T_cam_targets):
+            T_world_cams = scene.T_world_target @ _inverse_all(T_cam_targets)
+            path = list(T_world_cams[:, :3, 3]) + path
+        history = {
+            "t": rec.latest("t").reshape(-1),
+            "error_norm": rec.latest("error_norm").reshape(-1),
+            "velocity_cam": rec.latest("velocity_cam").reshape(-1, 6),
+            "depth": rec.latest("depth").reshape(-1, n),
+        }
+        return Snapshot(
+            lesson_id=self.lesson.id,
+            revision=self.revision,
+            k=loop.k,
+            t=loop.t,
+            period=loop.settings.period,
+            speed=self.speed,
+            playing=self.playing,
+            stop_reason=loop.stop_reason,
+            error_norm=float(errors[-1]) if errors else float("nan"),
+            tolerance_px=float(rec.meta.get("tolerance_px", loop.settings.tolerance_px)),
+            T_world_cam=device.T_world_cam().copy(),
+            T_world_ee=device.T_world_ee().copy(),
+            q=np.array(device.q, dtype=float),
+            T_world_target=scene.T_world_target.copy(),
+            points_target=scene.points_target.copy(),
+            target_texture_bgr=self._renderer.texture,
+            target_side_m=self._renderer.plane_side_m,
+            T_world_cam_goal=scene.T_world_cam_goal(),
+            fov_y=intrinsics.fov_y_rad,
+            aspect=intrinsics.aspect,
+            camera_path_world=np.array(path),
+            image_rgb=self._image() if with_image else None,
+            history=history,
+            current_step=self.current_step,
+            steps_done=tuple(self.steps_done),
+            notice=self._notice,
+            reverted=dict(self._reverted),
+        )
+
+    def _image(self) -> np.ndarray:
+        """The camera image with overlays, RGB.
+
+        While the run goes on it is the image of the latest sample with the features the
+        controller measured in it; before the first sample, or after a failure, it is the
+        image at the camera's current pose with the true projections (so a feature that left
+        the image, or a point behind the camera, is shown where it went).
+        """
+        loop = self.loop
+        rec = loop.recorder
+        desired = loop.controller.desired_px
+        n = desired.shape[0]
+        failed = loop.stopped and not loop.converged
+        if len(rec) and not failed:
+            T_cam_target = rec.rows["T_cam_target"][-1]
+            features = np.asarray(rec.rows["features_px"][-1]).reshape(n, 2)
+        else:
+            obs = loop.scene.observe()
+            T_cam_target, features = obs.T_cam_target, obs.projection.px
+        trails = rec.latest("features_px", TRAIL_SAMPLES).reshape(-1, n, 2)
+        message = loop.stop_reason if failed else ""
+        overlay = Overlay(features, desired, trails, message)
+        return self._renderer.render(T_cam_target, overlay)[:, :, ::-1]
+
+
+def _inverse_all(T: np.ndarray) -> np.ndarray:
+    """Inverses of a stack of rigid poses (M,4,4)."""
+    R_t = np.transpose(T[:, :3, :3], (0, 2, 1))
+    out = np.zeros_like(T)
+    out[:, :3, :3] = R_t
+    out[:, :3, 3] = -np.einsum("mij,mj->mi", R_t, T[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out

@@ -1,0 +1,142 @@
+"""The 3D scene of one browser tab, drawn from :class:`~app.runner.Snapshot` s.
+
+The arm (ViserUrdf), the world / end-effector / camera / target frames as small axes, the
+camera frustum carrying the live camera image, the goal camera as a green ghost frustum, the
+textured target with its feature points, and the trail of the camera's path. World z is up.
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from app.runner import Snapshot
+from app.ui.convert import wxyz_position
+
+__all__ = ["SceneView", "VIEWPOINT"]
+
+# Where the student's viewer starts [m]: behind and left of the arm, the target in view.
+VIEWPOINT = {"position": (0.15, -1.75, 1.3), "look_at": (0.75, 0.05, 0.6), "up": (0.0, 0.0, 1.0)}
+FRUSTUM_SCALE = 0.18  # [m] drawn depth of the camera frustum
+FRUSTUM_IMAGE_PX = (320, 240)  # the image on the frustum is sent at this size
+CAMERA_COLOR = (255, 140, 40)  # orange, as the current features in the image
+GOAL_COLOR = (60, 190, 60)  # green, as the desired features
+PANDA_FINGER_OPENING = 0.04  # [m] yourdfpy counts finger_joint1 as an 8th actuated joint
+
+_urdf_lock = threading.Lock()  # one yourdfpy model serves every tab: update it in turn
+
+
+@functools.lru_cache(maxsize=4)
+def _load_urdf(path: str):
+    import yourdfpy
+
+    urdf_path = Path(path)
+    return yourdfpy.URDF.load(
+        urdf_path,
+        build_scene_graph=True,
+        load_meshes=True,
+        filename_handler=functools.partial(yourdfpy.filename_handler_magic, dir=urdf_path.parent),
+    )
+
+
+class SceneView:
+    """Draws one lesson's run into the scene of ``client`` (one browser tab)."""
+
+    def __init__(self, client, urdf_path: str | None):
+        from viser.extras import ViserUrdf
+
+        self.scene = scene = client.scene
+        scene.set_up_direction("+z")
+        scene.add_grid("/grid", width=3.0, height=3.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
+        scene.add_frame("/world", axes_length=0.2, axes_radius=0.006)
+        self.robot = None
+        if urdf_path:
+            with _urdf_lock:
+                self.robot = ViserUrdf(client, _load_urdf(urdf_path), root_node_name="/panda")
+        self.ee = scene.add_frame("/ee", axes_length=0.08, axes_radius=0.004)
+        self.camera = scene.add_frame("/camera", axes_length=0.08, axes_radius=0.004)
+        self.frustum = None
+        self.goal = None
+        self.target = None
+        self.points = None
+        self.trail = None
+        self.revision = -1
+
+    def _new_run(self, snap: Snapshot) -> None:
+        """Objects whose shape depends on the run (target size, camera model, goal)."""
+        scene = self.scene
+        self.frustum = scene.add_camera_frustum(
+            "/camera/frustum",
+            fov=snap.fov_y,
+            aspect=snap.aspect,
+            scale=FRUSTUM_SCALE,
+            thickness=0.004,
+            color=CAMERA_COLOR,
+        )
+        if snap.T_world_cam_goal is not None:
+            wxyz, position = wxyz_position(snap.T_world_cam_goal)
+            self.goal = scene.add_camera_frustum(
+                "/goal_camera",
+                fov=snap.fov_y,
+                aspect=snap.aspect,
+                scale=FRUSTUM_SCALE,
+                thickness=0.003,
+                color=GOAL_COLOR,
+                wxyz=wxyz,
+                position=position,
+            )
+        elif self.goal is not None:
+            self.goal.remove()
+            self.goal = None
+        wxyz, position = wxyz_position(snap.T_world_target)
+        scene.add_frame(
+            "/target", axes_length=0.08, axes_radius=0.004, wxyz=wxyz, position=position
+        )
+        side = snap.target_side_m
+        # viser draws an image in its frame's xy-plane, x to the right and y up; the texture's
+        # rows run along the target's +y, so it is flipped vertically.
+        self.target = scene.add_image(
+            "/target/texture",
+            np.ascontiguousarray(snap.target_texture_bgr[::-1, :, ::-1]),
+            render_width=side,
+            render_height=side,
+            format="jpeg",
+        )
+        self.points = scene.add_point_cloud(
+            "/target/points",
+            snap.points_target,
+            colors=(20, 20, 20),
+            point_size=0.02,
+            point_shape="circle",
+        )
+
+    def update(self, snap: Snapshot, send_image: bool) -> None:
+        """Move everything to the snapshot's state; ``send_image``: refresh the frustum image."""
+        if snap.revision != self.revision:
+            self._new_run(snap)
+            self.revision = snap.revision
+        if self.robot is not None and snap.q.size:
+            with _urdf_lock:
+                self.robot.update_cfg(np.append(snap.q, PANDA_FINGER_OPENING))
+        if self.robot is not None:
+            self.robot.show_visual = snap.q.size > 0  # the ideal device has no arm
+        self.ee.wxyz, self.ee.position = wxyz_position(snap.T_world_ee)
+        self.camera.wxyz, self.camera.position = wxyz_position(snap.T_world_cam)
+        if send_image and snap.image_rgb is not None:
+            w, h = FRUSTUM_IMAGE_PX
+            image = snap.image_rgb
+            self.frustum.image = image[
+                :: max(1, image.shape[0] // h), :: max(1, image.shape[1] // w)
+            ]
+        path = snap.camera_path_world
+        if len(path) >= 2:
+            segments = np.stack([path[:-1], path[1:]], axis=1)
+            self.trail = self.scene.add_line_segments(
+                "/trail", segments, colors=CAMERA_COLOR, thickness=0.004
+            )
+        elif self.trail is not None:
+            self.trail.remove()
+            self.trail = None

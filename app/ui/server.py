@@ -1,0 +1,92 @@
+"""The course server: a viser server with one :class:`~app.ui.session.Session` per tab.
+
+Bound to 127.0.0.1 unless told otherwise (viser's own default is every interface). A busy
+port moves to the next free one (viser does this); :attr:`Course.url` says which.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import viser
+
+from app.lesson import Lesson, all_lessons
+from app.ui.scene3d import VIEWPOINT
+from app.ui.session import Session
+
+__all__ = ["Course"]
+
+log = logging.getLogger(__name__)
+
+
+class Course:
+    """Serves every lesson in ``lessons`` (all declared ones by default) to each browser tab."""
+
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        lesson_id: str | None = None,
+        lessons: dict[str, Lesson] | None = None,
+    ):
+        self.lessons = lessons or all_lessons()
+        self.first_lesson = lesson_id or next(iter(self.lessons))
+        self.sessions: dict[int, Session] = {}
+        self._lock = threading.Lock()
+        self._gone: set[int] = set()  # tabs that closed while their session was being built
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        camera = self.server.initial_camera
+        camera.position, camera.look_at, camera.up = (
+            VIEWPOINT["position"],
+            VIEWPOINT["look_at"],
+            VIEWPOINT["up"],
+        )
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+
+    @property
+    def host(self) -> str:
+        return self.server.get_host()
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        host = self.host
+        if host in ("0.0.0.0", "", "::"):
+            host = "127.0.0.1"
+        return f"http://{host}:{self.port}"
+
+    def _connect(self, client) -> None:
+        try:
+            session = Session(client, self.lessons, self.first_lesson)
+        except Exception:
+            log.exception("could not open a session for client %s", client.client_id)
+            return
+        with self._lock:
+            gone = client.client_id in self._gone
+            self._gone.discard(client.client_id)
+            if not gone:
+                self.sessions[client.client_id] = session
+        if gone:
+            session.close()
+
+    def _disconnect(self, client) -> None:
+        with self._lock:
+            session = self.sessions.pop(client.client_id, None)
+            if session is None:
+                self._gone.add(client.client_id)
+        if session is not None:
+            session.close()
+
+    def stop(self) -> None:
+        """Close every session and stop the server."""
+        with self._lock:
+            sessions = list(self.sessions.values())
+            self.sessions.clear()
+        for session in sessions:
+            session.close()
+        self.server.stop()

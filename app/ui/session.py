@@ -1,0 +1,235 @@
+"""One browser tab: its own lesson runner, 3D scene and panels, all made from the declaration.
+
+The panel, top to bottom: lesson picker and summary, the camera image, the status line, run
+controls and speed, then tabs (Guide, Parameters, Plots, Equations) and the trace download.
+GUI callbacks only hand values to the :class:`~app.runner.LessonRunner`; the runner's thread
+calls :meth:`Session.show` with snapshots, at most 30 times a second.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from app.lesson import Lesson, Param, ParamError
+from app.robot import load_panda_model
+from app.runner import SPEEDS, LessonRunner, Snapshot
+from app.ui.guide import GuidePanel
+from app.ui.plots import LivePlots
+from app.ui.scene3d import SceneView
+from app.ui.text import equation_markdown, escape
+from app.ui.widgets import add_param_input, to_widget_value
+
+__all__ = ["RUN_BUTTONS", "Session", "lesson_label"]
+
+log = logging.getLogger(__name__)
+
+RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
+SPEED_LABELS = tuple(f"x{s:g}" for s in SPEEDS)
+PLOT_PERIOD = 0.2  # [s] between two plot updates
+FRUSTUM_IMAGE_PERIOD = 0.1  # [s] between two images on the 3D frustum
+
+
+def lesson_label(lesson: Lesson) -> str:
+    """How the picker lists a lesson: tutorial section, id, title."""
+    return f"{lesson.section} · {lesson.id} · {lesson.title}"
+
+
+class Session:
+    """The course in one tab of ``client``; :meth:`close` when the tab goes away."""
+
+    def __init__(self, client, lessons: dict[str, Lesson], lesson_id: str):
+        self.client = client
+        self.lessons = lessons
+        self.runner: LessonRunner | None = None
+        self.lesson: Lesson | None = None
+        self.frames_sent = 0  # camera images sent to the panel, for benchmarks
+        self._switch = threading.Lock()  # one lesson change at a time
+        self._quiet = threading.local()  # set while the session itself writes an input
+        self._handles: list[Any] = []
+        self._inputs: dict[str, Any] = {}
+        self._ui_notice = ""
+        self._closed = False
+        gui = client.gui
+        gui.configure_theme(control_width="large", show_logo=False, show_share_button=False)
+        self._labels = {lesson_label(lesson): lesson_id for lesson_id, lesson in lessons.items()}
+        self.picker = gui.add_dropdown(
+            "Lesson",
+            options=tuple(self._labels),
+            initial_value=lesson_label(lessons[lesson_id]),
+            hint="the lessons, in the order of the tutorial's sections",
+        )
+        self.picker.on_update(lambda event: self.open(self._labels[event.target.value]))
+        self.scene = SceneView(client, load_panda_model()[1])
+        self.open(lesson_id)
+
+    # --- building a lesson's panel -----------------------------------------------------
+    def open(self, lesson_id: str) -> None:
+        """Show lesson ``lesson_id``: a fresh runner and its generated panel."""
+        with self._switch:
+            if self._closed or (self.lesson is not None and self.lesson.id == lesson_id):
+                return
+            self._drop_lesson()
+            lesson = self.lessons[lesson_id]
+            self.lesson = lesson
+            runner = LessonRunner(lesson)
+            self._build_panel(lesson, runner)
+            self.runner = runner
+            runner.sink = self.show
+            runner.refresh()
+            label = lesson_label(lesson)
+            if self.picker.value != label:
+                with self._quietly():
+                    self.picker.value = label
+
+    def _drop_lesson(self) -> None:
+        if self.runner is not None:
+            self.runner.close()
+            self.runner = None
+        for handle in reversed(self._handles):
+            handle.remove()
+        self._handles.clear()
+        self._inputs.clear()
+
+    def _add(self, handle):
+        self._handles.append(handle)
+        return handle
+
+    def _build_panel(self, lesson: Lesson, runner: LessonRunner) -> None:
+        gui = self.client.gui
+        add = self._add
+        add(gui.add_markdown(f"**{escape(lesson.title)}** · {escape(lesson.summary)}"))
+        self.image = add(
+            gui.add_image(np.zeros((480, 640, 3), np.uint8), label="camera image", format="jpeg")
+        )
+        self.status = add(gui.add_markdown("starting…"))
+        run = add(gui.add_button_group("Run", options=RUN_BUTTONS))
+        run.on_click(lambda event: self._run_command(event.target.value))
+        speed = add(
+            gui.add_dropdown(
+                "speed", options=SPEED_LABELS, initial_value="x1", hint="multiple of real time"
+            )
+        )
+        speed.on_update(lambda event: self._set_speed(event.target.value))
+        tabs = add(gui.add_tab_group())
+        with tabs.add_tab("Guide"):
+            self.guide = GuidePanel(gui, lesson, self._step_changed)
+        with tabs.add_tab("Parameters"):
+            self._add_inputs(gui, lesson)
+        with tabs.add_tab("Plots"):
+            self.plots = LivePlots(gui, runner.loop.scene.points_target.shape[0])
+        with tabs.add_tab("Equations"):
+            for eq in lesson.equations:
+                gui.add_markdown(equation_markdown(eq))
+        download = add(
+            gui.add_button("Download trace (.csv)", hint="the run so far, one row per sample")
+        )
+        download.on_click(self._download)
+        self._next_plot = 0.0
+        self._next_frustum = 0.0
+
+    def _add_inputs(self, gui, lesson: Lesson) -> None:
+        live = [p for p in lesson.params if p.live]
+        start = [p for p in lesson.params if not p.live]
+        values = lesson.defaults()
+        for title, params in (
+            ("Live: act on the running loop", live),
+            ("Start: restart the run", start),
+        ):
+            if not params:
+                continue
+            with gui.add_folder(title):
+                for p in params:
+                    self._inputs[p.name] = add_param_input(
+                        gui, p, values[p.name], self._param_changed
+                    )
+
+    # --- callbacks (viser's threads): hand values to the runner ------------------------
+    def _quietly(self):
+        session = self
+
+        class _Quiet:
+            def __enter__(self):
+                session._quiet.on = True
+
+            def __exit__(self, *exc):
+                session._quiet.on = False
+
+        return _Quiet()
+
+    def _param_changed(self, param: Param, value: Any) -> None:
+        if getattr(self._quiet, "on", False) or self.runner is None:
+            return
+        try:
+            self.runner.set_param(param.name, value)
+            self._ui_notice = ""
+        except ParamError as err:
+            self._ui_notice = f"not applied: {err}"
+            with self._quietly():
+                self._inputs[param.name].value = to_widget_value(
+                    param, self.runner.params[param.name]
+                )
+        self.runner.refresh()
+
+    def _run_command(self, name: str) -> None:
+        runner = self.runner
+        if runner is None:
+            return
+        {
+            "Play": runner.play,
+            "Pause": runner.pause,
+            "Step": runner.step_once,
+            "Reset": runner.reset,
+        }[name]()
+
+    def _set_speed(self, label: str) -> None:
+        if self.runner is not None:
+            self.runner.set_speed(SPEEDS[SPEED_LABELS.index(label)])
+
+    def _step_changed(self, index: int) -> None:
+        if self.runner is not None:
+            self.runner.set_step(index)
+
+    def _download(self, event) -> None:
+        runner = self.runner
+        if runner is None or event.client is None:
+            return
+        event.client.send_file_download(
+            f"vservo-{runner.lesson.id}.csv", runner.trace_csv().encode(), save_immediately=True
+        )
+
+    # --- the runner's thread: draw a snapshot --------------------------------------------
+    def show(self, snap: Snapshot) -> None:
+        """Draw ``snap`` (called by the runner's thread)."""
+        if self._closed or self.lesson is None or snap.lesson_id != self.lesson.id:
+            return
+        now = time.monotonic()
+        if snap.image_rgb is not None:
+            self.image.image = snap.image_rgb
+            self.frames_sent += 1
+        notice = snap.notice or self._ui_notice
+        status = f"**{escape(snap.status())}**"
+        if notice:
+            status += f"<br>⚠ {escape(notice)}"
+        self.status.content = status
+        self.scene.update(snap, send_image=now >= self._next_frustum)
+        if now >= self._next_frustum:
+            self._next_frustum = now + FRUSTUM_IMAGE_PERIOD
+        if now >= self._next_plot or snap.stop_reason is not None or not snap.playing:
+            self.plots.update(snap)
+            self._next_plot = now + PLOT_PERIOD
+        self.guide.show(snap.steps_done)
+        for name, value in snap.reverted.items():
+            with self._quietly():
+                self._inputs[name].value = to_widget_value(self.lesson.param(name), value)
+
+    def close(self) -> None:
+        """Stop the runner (the tab is gone: its GUI went with it)."""
+        with self._switch:
+            self._closed = True
+            if self.runner is not None:
+                self.runner.close()
