@@ -1,0 +1,241 @@
+"""The real-time runner: commands from other threads, coalescing, pacing, determinism, faults.
+
+No browser and no viser here: the runner is what a browser tab drives.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from app.lesson import ParamError, get_lesson
+from app.runner import LessonRunner, Snapshot
+
+LESSON = get_lesson("5d-resolved-rate")
+IDEAL = {"robot": "ideal"}  # fast and exact: the runner's logic is under test, not the arm
+
+
+def wait_for(predicate, timeout: float = 30.0, what: str = "condition") -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            if predicate():
+                return
+        except IndexError:  # no snapshot yet
+            pass
+        time.sleep(0.01)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+class Sink:
+    """Collects snapshots (called from the runner's thread)."""
+
+    def __init__(self):
+        self.snaps: list[Snapshot] = []
+        self.lock = threading.Lock()
+
+    def __call__(self, snap: Snapshot) -> None:
+        with self.lock:
+            self.snaps.append(snap)
+
+    @property
+    def last(self) -> Snapshot:
+        with self.lock:
+            return self.snaps[-1]
+
+
+@pytest.fixture
+def runner():
+    made = []
+
+    def make(values=None, lesson=LESSON, **kw):
+        sink = Sink()
+        r = LessonRunner(lesson, {**IDEAL, **(values or {})}, sink=sink, **kw)
+        r.test_sink = sink
+        made.append(r)
+        return r
+
+    yield make
+    for r in made:
+        r.close()
+        assert not r.alive, "the runner's thread outlived close()"
+
+
+def test_a_full_run_equals_the_headless_run(runner) -> None:
+    """Same parameters, same trace: the browser sees exactly what `vservo run` computes."""
+    r = runner()
+    r.set_speed(4.0)
+    r.play()
+    wait_for(lambda: r.loop.stopped, 60, "the run to stop")
+    live = r.loop.trace()
+    headless = LESSON.run(IDEAL)
+    assert live.stop_reason == headless.stop_reason == "converged"
+    assert len(live) == len(headless)
+    np.testing.assert_array_equal(live.T_cam_target, headless.T_cam_target)
+    np.testing.assert_array_equal(live.velocity_cam, headless.velocity_cam)
+
+
+def test_step_takes_exactly_one_sample_and_pauses(runner) -> None:
+    r = runner()
+    wait_for(lambda: r.test_sink.snaps, what="the first snapshot")
+    for expected in (1, 2, 3):
+        r.step_once()
+        wait_for(lambda: r.test_sink.last.k == expected, what=f"sample {expected}")
+    time.sleep(0.2)
+    assert r.loop.k == 3 and not r.playing
+
+
+def test_real_time_pacing_scales_with_speed(runner) -> None:
+    """At speed s the loop takes s / T samples per wall-clock second, never more."""
+    r = runner({"max_steps": 20000, "tolerance_px": 1e-6, "period": 0.02})
+    r.set_speed(2.0)
+    r.play()
+    wait_for(lambda: r.loop.k >= 2, what="the run to start")
+    k0, t0 = r.loop.k, time.monotonic()
+    time.sleep(1.0)
+    rate = (r.loop.k - k0) / (time.monotonic() - t0)  # [samples/s]
+    expected = 2.0 / 0.02  # 100 samples/s
+    assert rate <= expected * 1.1 + 2, f"faster than real time x2: {rate:.1f}/s"
+    assert rate >= expected * 0.3, f"far slower than real time x2: {rate:.1f}/s"
+
+
+def test_a_live_change_acts_at_the_next_tick(runner) -> None:
+    """Doubling the gain doubles the very next command (u = K J+ e, eq 55)."""
+    r = runner()
+    r.step_once()
+    wait_for(lambda: r.loop.k == 1)
+    r.set_param("gain", 1.0)
+    r.step_once()
+    wait_for(lambda: r.loop.k == 2)
+    r.set_param("gain", 2.0)
+    r.step_once()
+    wait_for(lambda: r.loop.k == 3)
+    trace = r.loop.trace()
+    assert r.test_sink.last.revision == 1, "a live change must not restart the run"
+    # The command of sample 2 (gain 2) is twice what gain 1 gives at the same state.
+    reference = LESSON.build(LESSON.resolve({**IDEAL, "gain": 1.0})).controller
+    n = trace.depth.shape[1]
+    at_gain_1 = reference.command(trace.features_px[2].reshape(n, 2), trace.depth[2])
+    np.testing.assert_allclose(trace.velocity_cam[2], 2.0 * at_gain_1, rtol=1e-12, atol=1e-15)
+    assert r.loop.controller.settings.gain == 2.0
+
+
+def test_a_slider_storm_coalesces_to_the_latest_value(runner) -> None:
+    calls = []
+
+    def counting_configure(loop, params):
+        calls.append(params["gain"])
+        LESSON.configure(loop, params)
+
+    lesson = dataclasses.replace(LESSON, configure=counting_configure)
+    r = runner(lesson=lesson)
+    wait_for(lambda: r.test_sink.snaps)
+    calls.clear()
+    values = np.linspace(0.1, 3.0, 2000)
+    for gain in values:
+        r.set_param("gain", float(gain))
+    wait_for(lambda: calls and calls[-1] == 3.0, what="the last value to arrive")
+    assert len(calls) < 200, f"{len(calls)} reconfigurations for 2000 events"
+    assert r.params["gain"] == 3.0 and r.loop.controller.settings.gain == 3.0
+
+
+def test_a_start_change_restarts_and_a_bad_one_is_refused(runner) -> None:
+    r = runner()
+    r.step_once()
+    wait_for(lambda: r.test_sink.last.k == 1)
+    r.set_param("side", 0.3)
+    wait_for(lambda: r.test_sink.last.revision == 2, what="a new run")
+    assert r.test_sink.last.k == 0 and r.params["side"] == 0.3
+    old_loop = r.loop
+    r.set_param("goal", "0,0,0.02,0,0,0")  # the target does not fit in the image there
+    wait_for(lambda: r.test_sink.last.notice, what="the refusal")
+    snap = r.test_sink.last
+    assert "not applied" in snap.notice and "goal" in snap.notice
+    assert any(s.reverted == {"goal": "0,0,0.75,0,0,0"} for s in r.test_sink.snaps)
+    assert r.params["goal"] == "0,0,0.75,0,0,0" and r.loop is old_loop
+
+
+def test_bad_values_are_refused_before_they_reach_the_loop(runner) -> None:
+    r = runner()
+    with pytest.raises(ParamError, match="out of range"):
+        r.set_param("gain", 50.0)
+    with pytest.raises(ParamError, match="no parameter"):
+        r.set_param("gian", 1.0)
+    with pytest.raises(ParamError):
+        r.set_param("start", "1,2,3")
+    with pytest.raises(ParamError):
+        r.set_speed(10.0)
+
+
+def test_a_diverging_run_stops_with_its_reason_and_reset_recovers(runner) -> None:
+    """The 180 deg start with the current Jacobian retreats until J is singular (V-D)."""
+    r = runner({"start": "0,0,0.75,0,0,180", "gain": 2.0})
+    r.set_speed(4.0)
+    r.play()
+    wait_for(lambda: r.test_sink.last.stop_reason is not None, 60, "the run to stop")
+    snap = r.test_sink.last
+    assert "singular" in snap.stop_reason and not snap.converged
+    assert "stopped: " in snap.status()
+    assert snap.image_rgb is not None and snap.image_rgb.shape == (480, 640, 3)
+    first_run = r.loop.trace()
+    r.reset()
+    wait_for(lambda: r.test_sink.last.revision == 2, what="the reset")
+    assert r.test_sink.last.stop_reason is None and r.playing, "reset keeps playing"
+    wait_for(lambda: r.loop.k >= 3)
+    np.testing.assert_array_equal(r.loop.trace().T_cam_target[:3], first_run.T_cam_target[:3])
+
+
+def test_play_after_the_end_starts_a_new_run(runner) -> None:
+    r = runner({"max_steps": 5})
+    r.set_speed(4.0)
+    r.play()
+    wait_for(lambda: r.test_sink.last.stop_reason is not None, what="max_steps")
+    assert "max_steps" in r.test_sink.last.stop_reason
+    r.play()
+    wait_for(lambda: r.test_sink.last.revision == 2, what="a new run")
+
+
+def test_a_failing_view_does_not_stop_the_loop(runner) -> None:
+    calls = []
+
+    def broken(snap):
+        calls.append(snap.k)
+        raise RuntimeError("the tab went away")
+
+    r = LessonRunner(LESSON, IDEAL, sink=broken)
+    try:
+        r.set_speed(4.0)
+        r.play()
+        wait_for(lambda: r.loop.k > 20, what="the loop to go on")
+        assert len(calls) > 1
+    finally:
+        r.close()
+    assert not r.alive
+
+
+def test_guided_step_ticks_when_its_condition_is_met(runner) -> None:
+    """Step 1 of 5d asks to press play; it ticks after a few samples, step 2 does not."""
+    r = runner()
+    r.set_speed(4.0)
+    r.play()
+    wait_for(lambda: r.test_sink.last.steps_done[0], what="step 1 to tick")
+    assert not any(r.test_sink.last.steps_done[1:])
+    r.set_step(1)  # depth = fixed and converged
+    r.set_param("depth", "fixed")
+    r.set_param("depth_value", 2.0)
+    r.reset()
+    wait_for(lambda: r.test_sink.last.steps_done[1], 60, "step 2 to tick")
+
+
+def test_the_trace_downloads_as_csv_while_running(runner) -> None:
+    r = runner()
+    r.set_speed(4.0)
+    r.play()
+    wait_for(lambda: r.loop.k > 5)
+    text = r.trace_csv()
+    header, *rows = [line for line in text.strip().splitlines() if not line.startswith("#")]
+    assert header.split(",")[0] == "t" and len(rows) >= 5
