@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import warnings
 
 import viser
 
@@ -18,6 +19,12 @@ from app.ui.session import Session
 __all__ = ["Course"]
 
 log = logging.getLogger(__name__)
+
+# A tab can close while its runner is drawing a frame: the last updates then go nowhere, which
+# is expected (the session is closed right after), not a fault worth a warning per message.
+warnings.filterwarnings(
+    "ignore", message=r"Queued a \w+ on a closed connection", category=UserWarning
+)
 
 
 class Course:

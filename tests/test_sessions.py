@@ -1,0 +1,155 @@
+"""Per-tab sessions, in-process and without a browser: independence, freeing, bad input.
+
+A tab is faked at the protocol level: a websocket that reports a viewer camera (viser counts
+a client as connected from its first camera message) and drains what the server sends.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import msgspec
+import pytest
+import viser
+from websockets.sync.client import connect
+
+from app.lesson import get_lesson
+from app.ui.server import Course
+
+LESSON = get_lesson("5d-resolved-rate")
+SECOND = dataclasses.replace(LESSON, id="5d-copy", title="A second lesson for the picker")
+CAMERA = {
+    "type": "ViewerCameraMessage",
+    "wxyz": [1.0, 0.0, 0.0, 0.0],
+    "position": [0.0, -2.0, 1.0],
+    "fov": 1.0,
+    "near": 0.01,
+    "far": 100.0,
+    "image_height": 800,
+    "image_width": 1200,
+    "look_at": [0.0, 0.0, 0.0],
+    "up_direction": [0.0, 0.0, 1.0],
+}
+
+
+def wait_for(predicate, timeout: float = 60.0, what: str = "condition") -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+class FakeTab:
+    """A browser tab as the server sees it."""
+
+    def __init__(self, port: int):
+        self.ws = connect(
+            f"ws://127.0.0.1:{port}",
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+        )
+        self.ws.send(msgspec.msgpack.encode(CAMERA))
+        self.bytes_received = 0
+        self._drain = threading.Thread(target=self._read, daemon=True)
+        self._drain.start()
+
+    def _read(self) -> None:
+        try:
+            for message in self.ws:
+                self.bytes_received += len(message)
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        self.ws.close()
+        self._drain.join(5)
+
+
+@pytest.fixture
+def course():
+    c = Course(port=0, lessons={LESSON.id: LESSON, SECOND.id: SECOND})
+    yield c
+    c.stop()
+
+
+def _runner_threads() -> list[threading.Thread]:
+    return [t for t in threading.enumerate() if t.name.startswith("vservo-runner")]
+
+
+def test_two_tabs_have_independent_loops_and_a_closed_tab_frees_its_session(course) -> None:
+    before = len(_runner_threads())
+    a, b = FakeTab(course.port), FakeTab(course.port)
+    wait_for(lambda: len(course.sessions) == 2, what="two sessions")
+    sa, sb = (course.sessions[i] for i in sorted(course.sessions))  # ids in connection order
+    assert sa.runner is not sb.runner and sa.runner.loop is not sb.runner.loop
+    assert len(_runner_threads()) == before + 2
+
+    sa.runner.set_param("gain", 2.0)
+    sa.runner.set_param("robot", "ideal")
+    sa.runner.set_speed(4.0)
+    sa.runner.play()
+    wait_for(lambda: sa.runner.loop.k > 20, what="tab A to run")
+    assert sb.runner.loop.k == 0 and sb.runner.params["gain"] == 0.5
+    assert sb.runner.params["robot"] == "panda"
+    wait_for(lambda: sa.frames_sent > 5, what="camera images for tab A")
+
+    a.close()
+    wait_for(lambda: len(course.sessions) == 1, what="tab A's session to go")
+    wait_for(lambda: len(_runner_threads()) == before + 1, 10, "tab A's runner thread to end")
+    assert not sa.runner.alive and sb.runner.alive
+    b.close()
+    wait_for(lambda: not course.sessions, what="tab B's session to go")
+    wait_for(lambda: len(_runner_threads()) == before, 10, "every runner thread to end")
+
+
+def test_switching_lesson_replaces_the_runner(course) -> None:
+    tab = FakeTab(course.port)
+    try:
+        wait_for(lambda: course.sessions, what="a session")
+        (session,) = course.sessions.values()
+        first = session.runner
+        session.picker.value = "V-D · 5d-copy · A second lesson for the picker"
+        wait_for(lambda: session.lesson.id == "5d-copy", what="the switch")
+        assert session.runner is not first and not first.alive and session.runner.alive
+        assert set(session._inputs) == {p.name for p in SECOND.params}
+    finally:
+        tab.close()
+
+
+def test_bad_input_in_a_field_is_refused_and_shown(course) -> None:
+    tab = FakeTab(course.port)
+    try:
+        wait_for(lambda: course.sessions, what="a session")
+        (session,) = course.sessions.values()
+        start = session._inputs["start"]
+        start.value = "<b>1,2</b>"  # as if typed: the callback runs
+        assert start.value == LESSON.param("start").default, "the field is put back"
+        wait_for(lambda: "not applied" in session.status.content, what="the notice")
+        assert "<b>" not in session.status.content, "user text must reach markdown escaped"
+        assert session.runner.params["start"] == LESSON.param("start").default
+    finally:
+        tab.close()
+
+
+def test_a_diverging_run_is_shown_and_reset_works(course) -> None:
+    tab = FakeTab(course.port)
+    try:
+        wait_for(lambda: course.sessions, what="a session")
+        (session,) = course.sessions.values()
+        runner = session.runner
+        session._inputs["robot"].value = "ideal"
+        session._inputs["start"].value = "0,0,0.75,0,0,180"
+        session._inputs["gain"].value = 2.0
+        session._set_speed("x4")
+        session._run_command("Play")
+        wait_for(lambda: "stopped:" in session.status.content, what="the stop")
+        assert "singular" in session.status.content
+        session._run_command("Reset")
+        wait_for(lambda: "stopped" not in session.status.content, what="the reset")
+        assert runner.alive and runner.loop.k < 20
+    finally:
+        tab.close()
