@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-URL_LINE = re.compile(r"^vservo: the course is at (http://([\d.]+):(\d+))  \(Ctrl-C stops it\)$")
+URL_LINE = re.compile(r"^vservo: the course is at (http://(\S+):(\d+))  \(Ctrl-C stops it\)$")
 START_TIMEOUT = 60.0
 STOP_TIMEOUT = 20.0
 LISTEN = "0A"
@@ -106,6 +106,8 @@ class Server:
         try:
             self.proc.wait(timeout=10)
         finally:
+            for reader in self._readers:
+                reader.join(timeout=5)
             for stream in (self.proc.stdout, self.proc.stderr):
                 if stream is not None:
                     stream.close()

@@ -148,8 +148,9 @@ def test_a_diverging_run_is_shown_and_reset_works(course) -> None:
         session._run_command("Play")
         wait_for(lambda: "stopped:" in session.status.content, what="the stop")
         assert "singular" in session.status.content
+        session._run_command("Pause")
         session._run_command("Reset")
-        wait_for(lambda: "stopped" not in session.status.content, what="the reset")
-        assert runner.alive and runner.loop.k < 20
+        wait_for(lambda: "paused" in session.status.content, what="the reset")
+        assert runner.alive and runner.loop.k == 0 and runner.revision == 2
     finally:
         tab.close()
