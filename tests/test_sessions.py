@@ -149,8 +149,9 @@ def test_a_diverging_run_is_shown_and_reset_works(course) -> None:
         wait_for(lambda: "stopped:" in session.status.content, what="the stop")
         assert "singular" in session.status.content
         session._run_command("Pause")
+        revision = runner.revision
         session._run_command("Reset")
         wait_for(lambda: "paused" in session.status.content, what="the reset")
-        assert runner.alive and runner.loop.k == 0 and runner.revision == 2
+        assert runner.alive and runner.loop.k == 0 and runner.revision == revision + 1
     finally:
         tab.close()
