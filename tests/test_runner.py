@@ -84,7 +84,7 @@ def test_step_takes_exactly_one_sample_and_pauses(runner) -> None:
     wait_for(lambda: r.test_sink.snaps, what="the first snapshot")
     for expected in (1, 2, 3):
         r.step_once()
-        wait_for(lambda: r.test_sink.last.k == expected, what=f"sample {expected}")
+        wait_for(lambda k=expected: r.test_sink.last.k == k, what=f"sample {expected}")
     time.sleep(0.2)
     assert r.loop.k == 3 and not r.playing
 

@@ -219,3 +219,18 @@ def test_bad_input_is_one_line_and_exit_2(args, words) -> None:
     assert all(word in lines[0] for word in words), lines
     assert "Traceback" not in done.stderr
     assert "course is at" not in done.stdout
+
+
+@pytest.mark.parametrize(
+    ("host", "shown"), [("127.0.0.1", "127.0.0.1"), ("::1", "[::1]"), ("::", "[::1]")]
+)
+def test_the_printed_url_can_be_opened_for_ipv6_hosts_too(host, shown) -> None:
+    from app.ui.server import Course
+
+    course = Course(host=host, port=0)
+    try:
+        assert course.url == f"http://{shown}:{course.port}"
+        with urllib.request.urlopen(course.url, timeout=30) as response:
+            assert response.status == 200
+    finally:
+        course.stop()

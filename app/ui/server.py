@@ -63,8 +63,12 @@ class Course:
     @property
     def url(self) -> str:
         host = self.host
-        if host in ("0.0.0.0", "", "::"):
+        if host in ("0.0.0.0", ""):  # every IPv4 interface: loopback is one of them
             host = "127.0.0.1"
+        elif host == "::":  # every IPv6 interface (not IPv4: asyncio binds v6-only)
+            host = "::1"
+        if ":" in host:
+            host = f"[{host}]"  # an IPv6 literal in a URL
         return f"http://{host}:{self.port}"
 
     def _connect(self, client) -> None:
