@@ -117,8 +117,27 @@ def _ticks(fields: list[str]) -> int:
     return int(fields[11]) + int(fields[12])  # utime + stime (fields 14 and 15)
 
 
-def _descendant_cpu_s() -> float:
-    """CPU seconds used so far by every live descendant of this process (Chromium, driver)."""
+def _kind(pid: int) -> str:
+    """Which part of the browser a descendant process is, from its command line."""
+    try:
+        # Chromium rewrites its process title: its arguments may be split by spaces.
+        args = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").split()
+    except OSError:
+        return "browser"
+    for arg in args:
+        if arg.startswith(b"--type="):
+            kind = arg[7:].decode(errors="replace")
+            return {"gpu-process": "gpu", "renderer": "renderer"}.get(kind, "browser")
+    return "driver" if args and args[0].endswith(b"node") else "browser"
+
+
+def _descendant_cpu_s() -> dict[str, float]:
+    """CPU seconds used so far by the live descendants of this process, by kind.
+
+    Kinds: ``renderer`` (the page: JavaScript, React, layout), ``gpu`` (Chromium's GPU
+    process, where software WebGL runs), ``browser`` (its main and utility processes) and
+    ``driver`` (Playwright's node process).
+    """
     parent: dict[int, int] = {}
     ticks: dict[int, int] = {}
     for entry in os.scandir("/proc"):
@@ -127,16 +146,17 @@ def _descendant_cpu_s() -> float:
             if fields:
                 parent[int(entry.name)] = int(fields[1])
                 ticks[int(entry.name)] = _ticks(fields)
-    mine, total = {os.getpid()}, 0
+    mine = {os.getpid()}
+    totals = dict.fromkeys(("renderer", "gpu", "browser", "driver"), 0.0)
     grew = True
     while grew:
         grew = False
         for pid, ppid in parent.items():
             if ppid in mine and pid not in mine:
                 mine.add(pid)
-                total += ticks[pid]
+                totals[_kind(pid)] += ticks[pid] / CLK_TCK
                 grew = True
-    return total / CLK_TCK
+    return totals
 
 
 def _runner_thread_cpu_s() -> float:
@@ -185,7 +205,8 @@ def _measure(page, session, window_s: float) -> dict:
     idle = end["idle"] - start["idle"]
     machine_busy = 100.0 * busy / max(1, busy + idle)  # % of all cores
     server = 100.0 * (end["server"] - start["server"]) / wall
-    browser = 100.0 * (end["browser"] - start["browser"]) / wall
+    parts = {k: 100.0 * (end["browser"][k] - start["browser"][k]) / wall for k in end["browser"]}
+    browser = sum(parts.values())
     stamps = seen["stamps"]
     gaps = sorted(b - a for a, b in zip(stamps, stamps[1:], strict=False)) or [float("nan")]
     return {
@@ -199,6 +220,8 @@ def _measure(page, session, window_s: float) -> dict:
         "server_cpu_percent_of_one_core": server,
         "runner_thread_cpu_percent_of_one_core": 100.0 * (end["runner"] - start["runner"]) / wall,
         "browser_cpu_percent_of_one_core": browser,
+        "browser_renderer_cpu_percent_of_one_core": parts["renderer"],
+        "browser_gpu_process_cpu_percent_of_one_core": parts["gpu"],
         "machine_busy_percent_of_all_cores": machine_busy,
         "other_cpu_percent_of_one_core": max(0.0, machine_busy * cores - server - browser),
         "run_stopped_in_window": float(session.runner.loop.stopped),
@@ -288,6 +311,8 @@ TABLE_ROWS = (
     ("server_cpu_percent_of_one_core", "server CPU [% of one core]"),
     ("runner_thread_cpu_percent_of_one_core", "  of which runner thread [%]"),
     ("browser_cpu_percent_of_one_core", "Chromium + driver CPU [%]"),
+    ("browser_renderer_cpu_percent_of_one_core", "  of which the page (renderer) [%]"),
+    ("browser_gpu_process_cpu_percent_of_one_core", "  of which GPU process (WebGL) [%]"),
     ("other_cpu_percent_of_one_core", "rest of the machine CPU [%]"),
     ("machine_busy_percent_of_all_cores", "machine busy [% of all cores]"),
     ("run_stopped_in_window", "run stopped in window (0/1)"),

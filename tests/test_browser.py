@@ -1,0 +1,142 @@
+"""A real browser on the course: Debian's chromium driven by Playwright (never a downloaded one).
+
+The page loads with its 3D canvas and the lesson panel; Play runs the loop; the gain typed
+into its slider's field reaches the running controller; Reset starts a new run; the lesson
+picker switches lesson; the trace downloads as CSV; a screenshot is saved. State is read on
+the server (the course runs in-process) and on the page, always by polling.
+
+Without /usr/bin/chromium the test is skipped, unless VSERVO_REQUIRE_BROWSER=1 (set by
+.ci/run), where a missing browser is a failure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from app.lesson import get_lesson
+from app.ui.server import Course
+from app.ui.session import lesson_label
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+TIMEOUT_MS = 60_000  # software WebGL is slow: generous, and every wait polls
+
+if not CHROMIUM.exists():
+    if os.environ.get("VSERVO_REQUIRE_BROWSER") == "1":
+        raise RuntimeError(f"{CHROMIUM} is missing: .ci/run installs it with apt-get")
+    pytest.skip(f"{CHROMIUM} is not installed (apt-get install chromium)", allow_module_level=True)
+
+from playwright.sync_api import expect, sync_playwright  # noqa: E402
+
+LESSON = get_lesson("5d-resolved-rate")
+SECOND = dataclasses.replace(LESSON, id="5d-copy", title="The same lesson, for the picker")
+
+
+def poll(predicate, what: str, timeout_s: float = 60.0, page=None) -> None:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return
+        if page is not None:
+            page.wait_for_timeout(100)
+        else:
+            time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def course():
+    c = Course(port=0, lessons={LESSON.id: LESSON, SECOND.id: SECOND})
+    yield c
+    c.stop()
+
+
+@pytest.fixture(scope="module")
+def page(course, tmp_path_factory):
+    with sync_playwright() as p:
+        context = p.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")),
+            executable_path=str(CHROMIUM),
+            headless=True,
+            args=CHROMIUM_ARGS,
+            viewport={"width": 1600, "height": 1000},
+            accept_downloads=True,
+        )
+        page = context.pages[0] if context.pages else context.new_page()
+        page.set_default_timeout(TIMEOUT_MS)
+        page.goto(course.url)
+        yield page
+        context.close()
+
+
+def session_of(course):
+    poll(lambda: len(course.sessions) == 1, "the tab's session")
+    return next(iter(course.sessions.values()))
+
+
+def test_the_course_in_a_browser(course, page, tmp_path) -> None:
+    page.locator("canvas").first.wait_for(state="visible")
+    page.get_by_text("Step 1 of 8", exact=False).wait_for()
+    session = session_of(course)
+    runner = session.runner
+    poll(lambda: session.frames_sent >= 1, "the first camera image", page=page)
+
+    # Play: the loop runs and the status line says so.
+    page.get_by_role("button", name="Play").click()
+    poll(lambda: runner.loop.k > 5, "the loop to run", page=page)
+    expect(page.get_by_text("· running", exact=False)).to_be_visible()
+
+    # The gain typed into its slider's number field reaches the running controller.
+    page.get_by_role("tab", name="Parameters").click()
+    row = page.get_by_text("gain [1/s]", exact=True).locator(
+        "xpath=ancestor::div[.//*[@role='slider']][1]"
+    )
+    field = row.locator("input:not([type=hidden])")
+    field.fill("2")
+    field.press("Enter")
+    poll(lambda: runner.loop.controller.settings.gain == 2.0, "the loop to use gain 2", page=page)
+    assert runner.revision == 1, "a gain change acts on the running loop, it does not restart"
+
+    # Reset: a new run from the start.
+    page.get_by_role("button", name="Pause").click()
+    page.get_by_role("button", name="Reset").click()
+    poll(lambda: runner.revision == 2 and runner.loop.k == 0, "the reset", page=page)
+    expect(page.get_by_text("k = 0 ·", exact=False)).to_be_visible()
+
+    # The trace downloads as CSV.
+    page.get_by_role("button", name="Step").click()
+    poll(lambda: runner.loop.k == 1, "one step", page=page)
+    with page.expect_download() as download:
+        page.get_by_role("button", name="Download trace (.csv)").click()
+    saved = tmp_path / "trace.csv"
+    download.value.save_as(saved)
+    rows = [line for line in saved.read_text().splitlines() if not line.startswith("#")]
+    assert rows[0].startswith("t,") and len(rows) == 2
+
+    page.get_by_role("tab", name="Guide").click()
+    page.screenshot(path=str(tmp_path / "course.png"))
+    assert (tmp_path / "course.png").stat().st_size > 50_000
+
+    # The picker switches lesson: a new runner and a new panel.
+    page.get_by_text("Lesson", exact=True).locator(
+        "xpath=ancestor::div[.//input][1]"
+    ).locator("input").first.click()
+    page.get_by_role("option", name=lesson_label(SECOND)).click()
+    poll(lambda: session.lesson.id == SECOND.id, "the lesson switch", page=page)
+    expect(page.get_by_text(SECOND.title, exact=False).first).to_be_visible()
+    assert not runner.alive and session.runner.alive
+    page.screenshot(path=str(tmp_path / "switched.png"))
+    print(f"screenshots in {tmp_path}")
