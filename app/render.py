@@ -120,17 +120,24 @@ class TargetRenderer:
         if overlay:
             self._draw(image, overlay)
         if message:
-            cv2.putText(
-                image,
-                message[:80],
-                (10, 24),
-                cv2.FONT_HERSHEY_SIMPLEX,
-                0.55,
-                WARNING,
-                2,
-                cv2.LINE_AA,
-            )
+            self._write(image, message)
         return image
+
+    @staticmethod
+    def _write(image: np.ndarray, message: str) -> None:
+        """``message`` across the top, wrapped to the image width (at most 4 lines)."""
+        font, scale, thickness = cv2.FONT_HERSHEY_SIMPLEX, 0.55, 2
+        lines: list[str] = []
+        for word in message.split():
+            trial = f"{lines[-1]} {word}" if lines else word
+            fits = cv2.getTextSize(trial, font, scale, thickness)[0][0] <= image.shape[1] - 20
+            if lines and fits:
+                lines[-1] = trial
+            else:
+                lines.append(word)
+        for i, line in enumerate(lines[:4]):
+            y = 24 + 22 * i
+            cv2.putText(image, line, (10, y), font, scale, WARNING, thickness, cv2.LINE_AA)
 
     @staticmethod
     def _draw(image: np.ndarray, overlay: Overlay) -> None:

@@ -48,7 +48,7 @@ class Snapshot:
     speed: float  # multiple of real time
     playing: bool
     stop_reason: str | None  # None while the run goes on
-    error_norm: float  # [px] ||f_d - f|| at the latest sample (nan before the first)
+    error_norm: float  # [px] ||f_d - f|| at the latest sample (before the first: now)
     tolerance_px: float  # [px] the convergence threshold in force
     T_world_cam: np.ndarray
     T_world_ee: np.ndarray
@@ -334,7 +334,7 @@ class LessonRunner:
             speed=self.speed,
             playing=self.playing,
             stop_reason=loop.stop_reason,
-            error_norm=float(errors[-1]) if errors else float("nan"),
+            error_norm=float(errors[-1]) if errors else self._error_now(),
             tolerance_px=float(rec.meta.get("tolerance_px", loop.settings.tolerance_px)),
             T_world_cam=device.T_world_cam().copy(),
             T_world_ee=device.T_world_ee().copy(),
@@ -354,6 +354,11 @@ class LessonRunner:
             notice=self._notice,
             reverted=dict(self._reverted),
         )
+
+    def _error_now(self) -> float:
+        """||f_d - f|| [px] at the current pose, true projections (nan if one is not seen)."""
+        error = self.loop.controller.desired_px - self.loop.scene.observe().projection.px
+        return float(np.sqrt(np.sum(error * error)))
 
     def _image(self) -> np.ndarray:
         """The camera image with overlays, RGB.

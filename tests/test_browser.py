@@ -131,9 +131,9 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     assert (tmp_path / "course.png").stat().st_size > 50_000
 
     # The picker switches lesson: a new runner and a new panel.
-    page.get_by_text("Lesson", exact=True).locator(
-        "xpath=ancestor::div[.//input][1]"
-    ).locator("input").first.click()
+    page.get_by_text("Lesson", exact=True).locator("xpath=ancestor::div[.//input][1]").locator(
+        "input"
+    ).first.click()
     page.get_by_role("option", name=lesson_label(SECOND)).click()
     poll(lambda: session.lesson.id == SECOND.id, "the lesson switch", page=page)
     expect(page.get_by_text(SECOND.title, exact=False).first).to_be_visible()

@@ -7,7 +7,7 @@ import numpy as np
 
 from app import geometry as geo
 from app.camera import Camera, Intrinsics
-from app.render import Overlay, TargetRenderer
+from app.render import WARNING, Overlay, TargetRenderer
 from app.scene import square_target
 
 
@@ -57,3 +57,20 @@ def test_sensor_noise_is_seeded() -> None:
     c = renderer.render(T)
     np.testing.assert_array_equal(a, b)
     assert 2 < np.std(a.astype(float) - c) < 8
+
+
+def test_a_feature_outside_the_image_gets_an_arrow_at_the_border_toward_it() -> None:
+    renderer = TargetRenderer(Intrinsics(), square_target(0.2))
+    T = geo.pose_from_xyz_deg([0.0, 0.0, 0.75, 0, 0, 0])
+    inside = np.array([[320.0, 240.0]])
+    outside = np.array([[900.0, 240.0]])  # right of the image, at mid height
+    red = np.array(WARNING)
+
+    def red_mask(features):
+        image = renderer.render(T, Overlay(features_px=features))
+        return np.all(image == red, axis=2)
+
+    assert not red_mask(inside).any()
+    ys, xs = np.nonzero(red_mask(outside))
+    assert len(xs) > 30, "no arrow drawn"
+    assert xs.min() > 640 - 40 and abs(np.median(ys) - 240) < 5, "arrow not at the right border"
