@@ -157,3 +157,24 @@ def test_a_diverging_run_is_shown_and_reset_works(course) -> None:
         assert runner.alive and runner.loop.k == 0 and runner.revision == revision + 1
     finally:
         tab.close()
+
+
+def test_a_closed_tab_leaves_nothing_behind(course) -> None:
+    """No thread, and no session, runner or loop object once the tab is gone."""
+    import gc
+    import weakref
+
+    before = len(_runner_threads())
+    tab = FakeTab(course.port)
+    wait_for(lambda: course.sessions, what="a session")
+    session = next(iter(course.sessions.values()))
+    refs = [weakref.ref(o) for o in (session, session.runner, session.runner.loop)]
+    session.runner.play()
+    loop = refs[2]
+    wait_for(lambda: loop().k > 3, what="the loop to run")
+    del session
+    tab.close()
+    wait_for(lambda: not course.sessions, what="the session to go")
+    wait_for(lambda: len(_runner_threads()) == before, 10, "the runner thread to end")
+    gc.collect()
+    assert all(ref() is None for ref in refs), "a closed tab's objects are still referenced"
