@@ -8,6 +8,7 @@ calls :meth:`Session.show` with snapshots, at most 30 times a second.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -63,7 +64,7 @@ class Session:
             initial_value=lesson_label(lessons[lesson_id]),
             hint="the lessons, in the order of the tutorial's sections",
         )
-        self.picker.on_update(lambda event: self.open(self._labels[event.target.value]))
+        self.picker.on_update(self._picked)
         self.scene = SceneView(client, load_panda_model()[1])
         self.open(lesson_id)
 
@@ -149,17 +150,18 @@ class Session:
                     )
 
     # --- callbacks (viser's threads): hand values to the runner ------------------------
+    @contextlib.contextmanager
     def _quietly(self):
-        session = self
+        """Inside: the session writes inputs itself, so their callbacks must not echo back."""
+        self._quiet.on = True
+        try:
+            yield
+        finally:
+            self._quiet.on = False
 
-        class _Quiet:
-            def __enter__(self):
-                session._quiet.on = True
-
-            def __exit__(self, *exc):
-                session._quiet.on = False
-
-        return _Quiet()
+    def _picked(self, event) -> None:
+        if not getattr(self._quiet, "on", False):
+            self.open(self._labels[event.target.value])
 
     def _param_changed(self, param: Param, value: Any) -> None:
         if getattr(self._quiet, "on", False) or self.runner is None:
