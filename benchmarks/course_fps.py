@@ -332,8 +332,10 @@ def _print_table(results: dict, info: dict) -> None:
         cells = "".join(f"{results[f'{key}_{n}']:10.1f}" for n in names)
         print(f"  {label:<{width}}{cells}")
     print(
-        "  the loop samples every 40 ms (25/s at x1) and the runner sends at most 30 images/s;"
-        " CPU shares depend on whatever else runs on this machine (see the last rows)."
+        "  notes: the loop samples every 40 ms (25/s at x1) and the runner sends at most 30"
+        " images/s;\n  viser's client applies what it receives inside its 3D render loop, so"
+        " the page cannot show more\n  images per second than it paints frames; CPU shares"
+        " depend on whatever else runs on this\n  machine (the 'rest of the machine' row)."
     )
 
 

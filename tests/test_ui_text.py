@@ -66,3 +66,9 @@ def test_matrix_brackets_are_stretchy_fences_around_their_own_row() -> None:
         kids = list(row)
         if kids and kids[0].get("fence") == "true":
             assert [k.tag for k in kids] == [f"{ns}mo", f"{ns}mtable", f"{ns}mo"]
+
+
+def test_escaped_text_keeps_its_quotes_as_entities() -> None:
+    out = escape("start='<b>1,2</b>' # \"q\"")
+    assert "&#x27;" in out and "&quot;" in out and "&lt;b&gt;" in out
+    assert "&\\#" not in out, "an entity broken by markdown escaping shows up as text"

@@ -17,11 +17,14 @@ __all__ = ["equation_markdown", "escape", "latex_to_mathml"]
 
 
 def escape(text: str) -> str:
-    """``text`` made inert in markdown-with-HTML: HTML escaped, markdown specials backslashed."""
-    out = html.escape(str(text), quote=True)
-    for ch in "\\`*_{}[]()#+-!|~>":
+    """``text`` made inert in markdown-with-HTML: markdown specials backslashed, HTML escaped.
+
+    In this order, so that the entities HTML escaping makes (``&#x27;``) stay intact.
+    """
+    out = str(text)
+    for ch in "\\`*_{}[]()#+-!|~":  # (">" and "<" become entities below)
         out = out.replace(ch, "\\" + ch)
-    return out
+    return html.escape(out, quote=True)
 
 
 # latex2mathml writes a matrix's brackets as plain operators beside the table, which Chromium
