@@ -60,6 +60,11 @@ def _parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="time the servo loop's iterations")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions (noisier)")
+    bench.add_argument(
+        "--course",
+        action="store_true",
+        help="instead: the image-plane frame rate and server CPU with one chromium tab",
+    )
     return parser
 
 
@@ -260,6 +265,8 @@ def _bench(args) -> int:
     from benchmarks.ibvs_steps import machine, run_all
 
     info = machine()
+    if args.course:
+        return _bench_course(args, info)
     results = run_all(quick=args.quick)
     if args.json:
         print(json.dumps({**results, "machine": info}))
@@ -272,4 +279,18 @@ def _bench(args) -> int:
         "  reference (same kind of machine): ViSP C++ 4 pts ~7-9 us, 100 pts ~90 us; "
         "Corke's MVT 4 pts ~250 us"
     )
+    return 0
+
+
+def _bench_course(args, info: dict) -> int:
+    from benchmarks.course_fps import Skipped, print_table, run
+
+    try:
+        results = run(quick=args.quick)
+    except Skipped as why:
+        raise UsageError(f"bench --course: {why}") from None
+    if args.json:
+        print(json.dumps({**results, "machine": info}))
+    else:
+        print_table(results, info)
     return 0

@@ -28,19 +28,10 @@ import time
 from pathlib import Path
 
 from benchmarks.ibvs_steps import machine
+from tools.chromium import CHROMIUM, launch
 
-__all__ = ["CHROMIUM", "Skipped", "machine", "run"]
+__all__ = ["Skipped", "print_table", "run"]
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 VIEWPORT = {"width": 1600, "height": 1000}
 LONG_RUN = {"tolerance_px": 1e-6, "max_steps": 20000}  # no convergence inside the window
 # (name, robot, speed); the first one gives the unsuffixed keys.
@@ -259,13 +250,7 @@ def run(quick: bool = False) -> dict:
     course = Course(port=0)
     try:
         with tempfile.TemporaryDirectory(prefix="vservo-bench-") as profile, sync_playwright() as p:
-            context = p.chromium.launch_persistent_context(
-                profile,
-                executable_path=str(CHROMIUM),
-                headless=True,
-                args=CHROMIUM_ARGS,
-                viewport=VIEWPORT,
-            )
+            context = launch(p, profile, viewport=VIEWPORT)
             try:
                 page = context.pages[0] if context.pages else context.new_page()
                 page.goto(course.url)
@@ -319,7 +304,7 @@ TABLE_ROWS = (
 )
 
 
-def _print_table(results: dict, info: dict) -> None:
+def print_table(results: dict, info: dict) -> None:
     names = [v[0] for v in VARIANTS if f"image_plane_fps_browser_{v[0]}" in results]
     print("vservo course_fps: one headless Chromium tab on the course, lesson 5d-resolved-rate")
     print("  " + ", ".join(f"{k} {v}" for k, v in info.items()))
@@ -353,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps({**results, "machine": info}))
     else:
-        _print_table(results, info)
+        print_table(results, info)
     return 0
 
 

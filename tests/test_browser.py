@@ -14,24 +14,14 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from pathlib import Path
 
 import pytest
 
 from app.lesson import get_lesson
 from app.ui.server import Course
 from app.ui.session import lesson_label
+from tools.chromium import CHROMIUM, launch
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 TIMEOUT_MS = 60_000  # software WebGL is slow: generous, and every wait polls
 
 if not CHROMIUM.exists():
@@ -67,14 +57,7 @@ def course():
 @pytest.fixture(scope="module")
 def page(course, tmp_path_factory):
     with sync_playwright() as p:
-        context = p.chromium.launch_persistent_context(
-            str(tmp_path_factory.mktemp("chromium-profile")),
-            executable_path=str(CHROMIUM),
-            headless=True,
-            args=CHROMIUM_ARGS,
-            viewport={"width": 1600, "height": 1000},
-            accept_downloads=True,
-        )
+        context = launch(p, tmp_path_factory.mktemp("chromium-profile"), accept_downloads=True)
         page = context.pages[0] if context.pages else context.new_page()
         page.set_default_timeout(TIMEOUT_MS)
         page.goto(course.url)

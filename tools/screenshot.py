@@ -15,16 +15,8 @@ from pathlib import Path
 from playwright.sync_api import sync_playwright
 
 from app.ui.server import Course
+from tools.chromium import launch
 
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 PLAY_SECONDS = 3.0  # [s] simulated time played before the picture (at x1, wall = simulated)
 
 
@@ -32,13 +24,7 @@ def main(out: str = "assets/course.png") -> Path:
     course = Course(port=0)
     try:
         with sync_playwright() as p:
-            context = p.chromium.launch_persistent_context(
-                tempfile.mkdtemp(),
-                executable_path="/usr/bin/chromium",
-                headless=True,
-                args=CHROMIUM_ARGS,
-                viewport={"width": 1500, "height": 920},
-            )
+            context = launch(p, tempfile.mkdtemp(), viewport={"width": 1500, "height": 920})
             page = context.pages[0] if context.pages else context.new_page()
             page.set_default_timeout(60_000)
             page.goto(course.url)
