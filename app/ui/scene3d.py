@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ FRUSTUM_SCALE = 0.18  # [m] drawn depth of the camera frustum
 FRUSTUM_IMAGE_PX = (320, 240)  # the image on the frustum is sent at this size
 CAMERA_COLOR = (255, 140, 40)  # orange, as the current features in the image
 GOAL_COLOR = (60, 190, 60)  # green, as the desired features
+TRAIL_PERIOD = 0.25  # [s] the whole trail is re-sent at most this often
 PANDA_FINGER_OPENING = 0.04  # [m] yourdfpy counts finger_joint1 as an 8th actuated joint
 
 _urdf_lock = threading.Lock()  # one yourdfpy model serves every tab: update it in turn
@@ -50,6 +52,7 @@ class SceneView:
 
         self.scene = scene = client.scene
         scene.set_up_direction("+z")
+        scene.configure_default_lights(cast_shadow=False)  # shadows halve software-WebGL rates
         scene.add_grid("/grid", width=3.0, height=3.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
         scene.add_frame("/world", axes_length=0.2, axes_radius=0.006)
         self.robot = None
@@ -64,6 +67,8 @@ class SceneView:
         self.points = None
         self.trail = None
         self.revision = -1
+        self._arm_shown = True
+        self._next_trail = 0.0
 
     def _new_run(self, snap: Snapshot) -> None:
         """Objects whose shape depends on the run (target size, camera model, goal)."""
@@ -115,14 +120,16 @@ class SceneView:
 
     def update(self, snap: Snapshot, send_image: bool) -> None:
         """Move everything to the snapshot's state; ``send_image``: refresh the frustum image."""
-        if snap.revision != self.revision:
+        new_run = snap.revision != self.revision
+        if new_run:
             self._new_run(snap)
             self.revision = snap.revision
         if self.robot is not None and snap.q.size:
             with _urdf_lock:
                 self.robot.update_cfg(np.append(snap.q, PANDA_FINGER_OPENING))
-        if self.robot is not None:
-            self.robot.show_visual = snap.q.size > 0  # the ideal device has no arm
+        arm_shown = snap.q.size > 0  # the ideal device has no arm
+        if self.robot is not None and arm_shown != self._arm_shown:
+            self.robot.show_visual = self._arm_shown = arm_shown
         self.ee.wxyz, self.ee.position = wxyz_position(snap.T_world_ee)
         self.camera.wxyz, self.camera.position = wxyz_position(snap.T_world_cam)
         if send_image and snap.image_rgb is not None:
@@ -131,7 +138,12 @@ class SceneView:
             self.frustum.image = image[
                 :: max(1, image.shape[0] // h), :: max(1, image.shape[1] // w)
             ]
-        path = snap.camera_path_world
+        now = time.monotonic()
+        if new_run or now >= self._next_trail or snap.stop_reason or not snap.playing:
+            self._next_trail = now + TRAIL_PERIOD
+            self._draw_trail(snap.camera_path_world)
+
+    def _draw_trail(self, path: np.ndarray) -> None:
         if len(path) >= 2:
             segments = np.stack([path[:-1], path[1:]], axis=1)
             self.trail = self.scene.add_line_segments(
