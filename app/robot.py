@@ -107,6 +107,9 @@ class IdealDevice:
         return ActReport()
 
 
+PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")  # locked: the task has 7 joints
+
+
 @functools.lru_cache(maxsize=1)
 def load_panda_model() -> tuple[pin.Model, str]:
     """The Panda's kinematic model without fingers (7 joints), and its URDF path."""
@@ -114,7 +117,7 @@ def load_panda_model() -> tuple[pin.Model, str]:
 
     robot = example_robot_data.load("panda")
     full = robot.model
-    fingers = [full.getJointId(n) for n in ("panda_finger_joint1", "panda_finger_joint2")]
+    fingers = [full.getJointId(n) for n in PANDA_FINGERS]
     model = pin.buildReducedModel(full, fingers, robot.q0)
     return model, robot.urdf
 

@@ -1,20 +1,19 @@
 """The 3D scene of one browser tab, drawn from :class:`~app.runner.Snapshot` s.
 
-The arm (ViserUrdf), the world / end-effector / camera / target frames as small axes, the
-camera frustum carrying the live camera image, the goal camera as a green ghost frustum, the
-textured target with its feature points, and the trail of the camera's path. World z is up.
+The arm (meshes posed by pinocchio), the world / end-effector / camera / target frames as small
+axes, the camera frustum carrying the live camera image, the goal camera as a green ghost
+frustum, the textured target with its feature points, and the trail of the camera's path.
+World z is up.
 """
 
 from __future__ import annotations
 
-import functools
-import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
 from app.runner import Snapshot
+from app.ui.arm3d import ArmView, ArmVisual
 from app.ui.convert import wxyz_position
 
 __all__ = ["SceneView", "VIEWPOINT"]
@@ -26,39 +25,18 @@ FRUSTUM_IMAGE_PX = (320, 240)  # the image on the frustum is sent at this size
 CAMERA_COLOR = (255, 140, 40)  # orange, as the current features in the image
 GOAL_COLOR = (60, 190, 60)  # green, as the desired features
 TRAIL_PERIOD = 0.25  # [s] the whole trail is re-sent at most this often
-PANDA_FINGER_OPENING = 0.04  # [m] yourdfpy counts finger_joint1 as an 8th actuated joint
-
-_urdf_lock = threading.Lock()  # one yourdfpy model serves every tab: update it in turn
-
-
-@functools.lru_cache(maxsize=4)
-def _load_urdf(path: str):
-    import yourdfpy
-
-    urdf_path = Path(path)
-    return yourdfpy.URDF.load(
-        urdf_path,
-        build_scene_graph=True,
-        load_meshes=True,
-        filename_handler=functools.partial(yourdfpy.filename_handler_magic, dir=urdf_path.parent),
-    )
 
 
 class SceneView:
     """Draws one lesson's run into the scene of ``client`` (one browser tab)."""
 
-    def __init__(self, client, urdf_path: str | None):
-        from viser.extras import ViserUrdf
-
+    def __init__(self, client, arm: ArmVisual | None):
         self.scene = scene = client.scene
         scene.set_up_direction("+z")
         scene.configure_default_lights(cast_shadow=False)  # shadows halve software-WebGL rates
         scene.add_grid("/grid", width=3.0, height=3.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
         scene.add_frame("/world", axes_length=0.2, axes_radius=0.006)
-        self.robot = None
-        if urdf_path:
-            with _urdf_lock:
-                self.robot = ViserUrdf(client, _load_urdf(urdf_path), root_node_name="/panda")
+        self.arm = ArmView(scene, arm) if arm is not None else None
         self.ee = scene.add_frame("/ee", axes_length=0.08, axes_radius=0.004)
         self.camera = scene.add_frame("/camera", axes_length=0.08, axes_radius=0.004)
         self.frustum = None
@@ -67,7 +45,6 @@ class SceneView:
         self.points = None
         self.trail = None
         self.revision = -1
-        self._arm_shown = True
         self._next_trail = 0.0
 
     def _new_run(self, snap: Snapshot) -> None:
@@ -124,12 +101,10 @@ class SceneView:
         if new_run:
             self._new_run(snap)
             self.revision = snap.revision
-        if self.robot is not None and snap.q.size:
-            with _urdf_lock:
-                self.robot.update_cfg(np.append(snap.q, PANDA_FINGER_OPENING))
-        arm_shown = snap.q.size > 0  # the ideal device has no arm
-        if self.robot is not None and arm_shown != self._arm_shown:
-            self.robot.show_visual = self._arm_shown = arm_shown
+        if self.arm is not None:
+            self.arm.visible = snap.q.size > 0  # the ideal device has no arm
+            if snap.q.size:
+                self.arm.update(snap.q)
         self.ee.wxyz, self.ee.position = wxyz_position(snap.T_world_ee)
         self.camera.wxyz, self.camera.position = wxyz_position(snap.T_world_cam)
         if send_image and snap.image_rgb is not None:

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from app.lesson import Lesson, Param, ParamError
-from app.robot import load_panda_model
 from app.runner import SPEEDS, LessonRunner, Snapshot
+from app.ui.arm3d import panda_visual
 from app.ui.guide import GuidePanel
 from app.ui.plots import LivePlots
 from app.ui.scene3d import SceneView
@@ -65,7 +65,7 @@ class Session:
             hint="the lessons, in the order of the tutorial's sections",
         )
         self.picker.on_update(self._picked)
-        self.scene = SceneView(client, load_panda_model()[1])
+        self.scene = SceneView(client, panda_visual())
         self.open(lesson_id)
 
     # --- building a lesson's panel -----------------------------------------------------
