@@ -78,11 +78,12 @@ class SceneView:
             "/target", axes_length=0.08, axes_radius=0.004, wxyz=wxyz, position=position
         )
         side = snap.target_side_m
-        # viser draws an image in its frame's xy-plane, x to the right and y up; the texture's
-        # rows run along the target's +y, so it is flipped vertically.
+        # viser draws an image centred in its frame's xy-plane with columns along +x and rows
+        # along +y, as the texture's pixels (a, b) map to the target's (X, Y): no flip (checked
+        # with a marked dot under a point at its 3D position, seen from +z).
         self.target = scene.add_image(
             "/target/texture",
-            np.ascontiguousarray(snap.target_texture_bgr[::-1, :, ::-1]),
+            np.ascontiguousarray(snap.target_texture_bgr[:, :, ::-1]),  # BGR -> RGB
             render_width=side,
             render_height=side,
             format="jpeg",
