@@ -25,7 +25,9 @@ import numpy as np
 
 from app.control.ibvs import ServoFault
 from app.scene import EyeInHandScene
+from app.servo_view import ServoView
 from app.trace import Trace, TraceRecorder
+from app.view import View
 
 __all__ = ["LatencyLine", "LoopSettings", "ServoLoop"]
 
@@ -118,7 +120,8 @@ class ServoLoop:
         self.recorder = TraceRecorder(
             dict(meta or {}), scene.points_target.shape[0], scene.device.q.size
         )
-        self.recorder.meta.setdefault("tolerance_px", self._tolerance())
+        self.recorder.meta.setdefault("tolerance_px", self.tolerance_px)
+        self._view: ServoView | None = None
 
     # --- state the UI binds to ---------------------------------------------------------
     @property
@@ -134,7 +137,9 @@ class ServoLoop:
     def converged(self) -> bool:
         return self.stop_reason == "converged"
 
-    def _tolerance(self) -> float:
+    @property
+    def tolerance_px(self) -> float:
+        """The convergence threshold in force [px] (see LoopSettings.effective_tolerance)."""
         return self.settings.effective_tolerance(2 * self.scene.points_target.shape[0])
 
     def _stop(self, reason: str) -> bool:
@@ -150,7 +155,7 @@ class ServoLoop:
         if self.k >= s.max_steps:
             return self._stop(f"max_steps ({s.max_steps}) reached without converging")
         self.latency.set_delay(s.delay_frames)
-        self.recorder.meta["tolerance_px"] = self._tolerance()
+        self.recorder.meta["tolerance_px"] = self.tolerance_px
 
         obs = self.scene.observe()  # 1. sense
         proj = obs.projection
@@ -198,7 +203,7 @@ class ServoLoop:
             q=device.q.copy(),
         )
         self.k += 1
-        if s.stop_on_convergence and error_norm < self._tolerance():
+        if s.stop_on_convergence and error_norm < self.tolerance_px:
             return self._stop("converged")
 
         limited = False  # 5. act
@@ -217,3 +222,9 @@ class ServoLoop:
     def trace(self) -> Trace:
         """The record so far (``stop_reason`` is "running" until the run stops)."""
         return self.recorder.finish(self.stop_reason or "running")
+
+    def view(self) -> View:
+        """What the browser shows of this loop now."""
+        if self._view is None:
+            self._view = ServoView(self)
+        return self._view.view()

@@ -10,6 +10,10 @@ latest value, and no callback ever runs the simulation.
 The worker ticks at the loop's sample period divided by ``speed`` (wall clock), and after a
 tick (at most ``max_fps`` times a second) or any change it hands a :class:`Snapshot` to the
 ``sink``. Nothing here imports viser: the same runner serves a browser tab or a test.
+
+A lesson's loop is anything with ``step() -> bool``, ``k``, ``t``, ``settings.period``,
+``stopped``, ``converged``, ``stop_reason``, ``trace()`` (for the CSV) and ``view()`` (an
+:class:`~app.view.View`); :class:`~app.loop.ServoLoop` is one.
 """
 
 from __future__ import annotations
@@ -21,24 +25,21 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from app.lesson import Lesson, ParamError
-from app.render import Overlay, TargetRenderer
+from app.view import View
 
 __all__ = ["SPEEDS", "LessonRunner", "Snapshot"]
 
 log = logging.getLogger(__name__)
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # multiples of real time offered to the student
-TRAIL_SAMPLES = 200  # image-plane trails show this many past samples
 STEP_CHECK_PERIOD = 0.25  # [s] how often the current guided step's condition is evaluated
 MAX_CATCH_UP = 0.25  # [s] after a stall longer than this the schedule restarts from now
 
 
 @dataclass
 class Snapshot:
-    """What a view of a running lesson needs, taken between two ticks (poses 4x4, world)."""
+    """A running lesson between two ticks: the run's state and what it shows."""
 
     lesson_id: str
     revision: int  # counts the runs of this runner: a new value means a new run (reset)
@@ -48,21 +49,7 @@ class Snapshot:
     speed: float  # multiple of real time
     playing: bool
     stop_reason: str | None  # None while the run goes on
-    error_norm: float  # [px] ||f_d - f|| at the latest sample (before the first: now)
-    tolerance_px: float  # [px] the convergence threshold in force
-    T_world_cam: np.ndarray
-    T_world_ee: np.ndarray
-    q: np.ndarray  # [rad] joint positions (empty for the ideal device)
-    T_world_target: np.ndarray
-    points_target: np.ndarray  # (N,3) [m] the feature points in the target frame
-    target_texture_bgr: np.ndarray  # the target's texture (square, BGR)
-    target_side_m: float  # [m] side of the textured target plane
-    T_world_cam_goal: np.ndarray | None
-    fov_y: float  # [rad] vertical field of view of the (true) camera
-    aspect: float  # width / height
-    camera_path_world: np.ndarray  # (M,3) [m] camera positions since the start
-    image_rgb: np.ndarray | None  # the camera image with overlays, RGB uint8
-    history: dict[str, np.ndarray]  # t, error_norm, velocity_cam (M,6), depth (M,N)
+    view: View
     current_step: int
     steps_done: tuple[bool, ...]
     notice: str = ""  # a message for the student (e.g. why a change was refused)
@@ -73,15 +60,15 @@ class Snapshot:
         return self.stop_reason == "converged"
 
     def status(self) -> str:
-        """One line: time, samples, error, and converged / running / the stop reason."""
-        error = "–" if not np.isfinite(self.error_norm) else f"{self.error_norm:.2f} px"
+        """One line: time, samples, the view's metric, and running / converged / the reason."""
         if self.stop_reason is None:
             state = "running" if self.playing else "paused"
         elif self.converged:
-            state = f"converged (below {self.tolerance_px:.3g} px)"
+            state = "converged"
         else:
             state = f"stopped: {self.stop_reason}"
-        return f"t = {self.t:.2f} s · k = {self.k} · ‖e‖ = {error} · {state}"
+        metric = f"{self.view.metric} · " if self.view.metric else ""
+        return f"t = {self.t:.2f} s · k = {self.k} · {metric}{state}"
 
 
 class LessonRunner:
@@ -278,8 +265,6 @@ class LessonRunner:
     def _new_run(self) -> None:
         self.revision += 1
         self._notice = ""
-        scene = self.loop.scene
-        self._renderer = TargetRenderer(scene.camera.intrinsics, scene.points_target)
 
     def _check_step(self) -> bool:
         i = self.current_step
@@ -305,26 +290,9 @@ class LessonRunner:
             log.exception("publishing a snapshot of %s failed", self.lesson.id)
 
     # --- snapshots -----------------------------------------------------------------------
-    def snapshot(self, with_image: bool = True) -> Snapshot:
+    def snapshot(self) -> Snapshot:
         """The state of the run now (call from the worker, or hold :attr:`lock`)."""
         loop = self.loop
-        scene = loop.scene
-        device = scene.device
-        rec = loop.recorder
-        intrinsics = scene.camera.intrinsics
-        errors = rec.rows["error_norm"]
-        n = scene.points_target.shape[0]
-        T_cam_targets = rec.latest("T_cam_target").reshape(-1, 4, 4)
-        path = [device.T_world_cam()[:3, 3]]
-        if len(T_cam_targets):
-            T_world_cams = scene.T_world_target @ _inverse_all(T_cam_targets)
-            path = list(T_world_cams[:, :3, 3]) + path
-        history = {
-            "t": rec.latest("t").reshape(-1),
-            "error_norm": rec.latest("error_norm").reshape(-1),
-            "velocity_cam": rec.latest("velocity_cam").reshape(-1, 6),
-            "depth": rec.latest("depth").reshape(-1, n),
-        }
         return Snapshot(
             lesson_id=self.lesson.id,
             revision=self.revision,
@@ -334,62 +302,9 @@ class LessonRunner:
             speed=self.speed,
             playing=self.playing,
             stop_reason=loop.stop_reason,
-            error_norm=float(errors[-1]) if errors else self._error_now(),
-            tolerance_px=float(rec.meta.get("tolerance_px", loop.settings.tolerance_px)),
-            T_world_cam=device.T_world_cam().copy(),
-            T_world_ee=device.T_world_ee().copy(),
-            q=np.array(device.q, dtype=float),
-            T_world_target=scene.T_world_target.copy(),
-            points_target=scene.points_target.copy(),
-            target_texture_bgr=self._renderer.texture,
-            target_side_m=self._renderer.plane_side_m,
-            T_world_cam_goal=scene.T_world_cam_goal(),
-            fov_y=intrinsics.fov_y_rad,
-            aspect=intrinsics.aspect,
-            camera_path_world=np.array(path),
-            image_rgb=self._image() if with_image else None,
-            history=history,
+            view=loop.view(),
             current_step=self.current_step,
             steps_done=tuple(self.steps_done),
             notice=self._notice,
             reverted=dict(self._reverted),
         )
-
-    def _error_now(self) -> float:
-        """||f_d - f|| [px] at the current pose, true projections (nan if one is not seen)."""
-        error = self.loop.controller.desired_px - self.loop.scene.observe().projection.px
-        return float(np.sqrt(np.sum(error * error)))
-
-    def _image(self) -> np.ndarray:
-        """The camera image with overlays, RGB.
-
-        While the run goes on it is the image of the latest sample with the features the
-        controller measured in it; before the first sample, or after a failure, it is the
-        image at the camera's current pose with the true projections (so a feature that left
-        the image, or a point behind the camera, is shown where it went).
-        """
-        loop = self.loop
-        rec = loop.recorder
-        desired = loop.controller.desired_px
-        n = desired.shape[0]
-        failed = loop.stopped and not loop.converged
-        if len(rec) and not failed:
-            T_cam_target = rec.rows["T_cam_target"][-1]
-            features = np.asarray(rec.rows["features_px"][-1]).reshape(n, 2)
-        else:
-            obs = loop.scene.observe()
-            T_cam_target, features = obs.T_cam_target, obs.projection.px
-        trails = rec.latest("features_px", TRAIL_SAMPLES).reshape(-1, n, 2)
-        message = loop.stop_reason if failed else ""
-        overlay = Overlay(features, desired, trails, message)
-        return self._renderer.render(T_cam_target, overlay)[:, :, ::-1]
-
-
-def _inverse_all(T: np.ndarray) -> np.ndarray:
-    """Inverses of a stack of rigid poses (M,4,4)."""
-    R_t = np.transpose(T[:, :3, :3], (0, 2, 1))
-    out = np.zeros_like(T)
-    out[:, :3, :3] = R_t
-    out[:, :3, 3] = -np.einsum("mij,mj->mi", R_t, T[:, :3, 3])
-    out[:, 3, 3] = 1.0
-    return out

@@ -180,7 +180,8 @@ def test_a_diverging_run_stops_with_its_reason_and_reset_recovers(runner) -> Non
     snap = r.test_sink.last
     assert "singular" in snap.stop_reason and not snap.converged
     assert "stopped: " in snap.status()
-    assert snap.image_rgb is not None and snap.image_rgb.shape == (480, 640, 3)
+    (panel,) = snap.view.images
+    assert panel.image_rgb.shape == (480, 640, 3) and panel.image_rgb.dtype.name == "uint8"
     first_run = r.loop.trace()
     r.reset()
     wait_for(lambda: r.test_sink.last.revision == 2, what="the reset")

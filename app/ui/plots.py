@@ -1,78 +1,56 @@
-"""Live uPlot plots of a run: feature error norm, camera velocity, point depths.
+"""Live uPlot charts of a view's :class:`~app.view.Plot` s, made the first time each appears.
 
-The error is on a log scale: the ideal law gives e(t) = e(0) exp(-K t), a straight line of
-slope -K there.
+A plot keeps its chart while its name and series labels stay the same; otherwise the chart is
+made again. Log-scale plots show e(t) = e(0) exp(-K t) as a straight line of slope -K.
 """
 
 from __future__ import annotations
 
-import numpy as np
-
-from app.runner import Snapshot
+from app.view import Plot
 
 __all__ = ["LivePlots"]
 
-VELOCITY_SERIES = (
-    ("Tx [m/s]", "#d62728"),
-    ("Ty [m/s]", "#2ca02c"),
-    ("Tz [m/s]", "#1f77b4"),
-    ("Ωx [rad/s]", "#ff9896"),
-    ("Ωy [rad/s]", "#98df8a"),
-    ("Ωz [rad/s]", "#aec7e8"),
-)
-DEPTH_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
-TIME = {"label": "t [s]"}
+COLORS = ("#d62728", "#2ca02c", "#1f77b4", "#ff9896", "#98df8a", "#aec7e8", "#9467bd", "#8c564b")
 
 
-def _series(label: str, color: str) -> dict:
-    return {"label": label, "stroke": color, "width": 2}
+def _options(plot: Plot) -> dict:
+    scales = {"x": {"time": False}}
+    if plot.log_y:
+        scales["y"] = {"distr": 3}
+    series = [{"label": plot.x_label}] + [
+        {"label": label, "stroke": COLORS[i % len(COLORS)], "width": 2}
+        for i, (label, _) in enumerate(plot.series)
+    ]
+    return {"series": tuple(series), "scales": scales}
 
 
 class LivePlots:
-    """Three uPlot charts in ``gui``; :meth:`update` sends a snapshot's history."""
+    """The charts inside ``container`` (a tab) of ``gui``."""
 
-    def __init__(self, gui, n_points: int):
-        empty = np.zeros(0)
-        self.n_points = n_points
-        self.error = gui.add_uplot(
-            (empty, empty),
-            (TIME, _series("‖f_d − f‖ [px]", "#d62728")),
-            title="feature error (log scale)",
-            scales={"x": {"time": False}, "y": {"distr": 3}},
-            aspect=2.0,
-        )
-        self.velocity = gui.add_uplot(
-            (empty,) * 7,
-            (TIME, *(_series(label, color) for label, color in VELOCITY_SERIES)),
-            title="camera velocity screw u = [T; Ω]",
-            scales={"x": {"time": False}},
-            aspect=1.6,
-        )
-        self.depth = gui.add_uplot(
-            (empty,) * (n_points + 1),
-            (
-                TIME,
-                *(
-                    _series(f"z{i + 1} [m]", DEPTH_COLORS[i % len(DEPTH_COLORS)])
-                    for i in range(n_points)
-                ),
-            ),
-            title="depth of each point",
-            scales={"x": {"time": False}},
-            aspect=2.0,
-        )
-        self.handles = (self.error, self.velocity, self.depth)
+    def __init__(self, gui, container):
+        self.gui = gui
+        self.container = container
+        self.charts: dict[str, tuple[tuple[str, ...], object]] = {}
 
-    def update(self, snap: Snapshot) -> None:
-        h = snap.history
-        t = h["t"]
-        error = np.where(h["error_norm"] > 0, h["error_norm"], np.nan)
-        self.error.data = (t, error)
-        self.velocity.data = (t, *h["velocity_cam"].T)
-        depth = h["depth"]
-        if depth.shape[1] == self.n_points:
-            self.depth.data = (t, *depth.T)
+    def update(self, plots: list[Plot]) -> None:
+        names = set()
+        for plot in plots:
+            names.add(plot.name)
+            labels = tuple(label for label, _ in plot.series)
+            data = (plot.x, *(values for _, values in plot.series))
+            known = self.charts.get(plot.name)
+            if known is not None and known[0] == labels:
+                known[1].data = data
+                continue
+            if known is not None:
+                known[1].remove()
+            with self.container:
+                chart = self.gui.add_uplot(data, title=plot.name, aspect=2.0, **_options(plot))
+            self.charts[plot.name] = (labels, chart)
+        for name in [n for n in self.charts if n not in names]:
+            self.charts.pop(name)[1].remove()
 
     def remove(self) -> None:
-        for handle in self.handles:
-            handle.remove()
+        for _, chart in self.charts.values():
+            chart.remove()
+        self.charts.clear()

@@ -1,130 +1,140 @@
-"""The 3D scene of one browser tab, drawn from :class:`~app.runner.Snapshot` s.
+"""The 3D scene of one browser tab: draws any :class:`~app.view.View` (no lesson code here).
 
-The arm (meshes posed by pinocchio), the world / end-effector / camera / target frames as small
-axes, the camera frustum carrying the live camera image, the goal camera as a green ghost
-frustum, the textured target with its feature points, and the trail of the camera's path.
-World z is up.
+Each view item has a name; an item seen again is updated in place, one that disappears is
+removed. Poses move at every view; images on frustums, point sets, arrows and paths, which
+cost more to send, are refreshed at most every :data:`SLOW_PERIOD`. World z is up.
 """
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
 
-from app.runner import Snapshot
 from app.ui.arm3d import ArmView, ArmVisual
 from app.ui.convert import wxyz_position
+from app.view import ArrowSet, CameraView, Frame, PointSet, Polyline, TexturedPlane, View
 
-__all__ = ["SceneView", "VIEWPOINT"]
+__all__ = ["VIEWPOINT", "SceneView"]
 
-# Where the student's viewer starts [m]: behind and left of the arm, the target in view.
+# Where the student's viewer starts [m]: beside the arm, the target in view.
 VIEWPOINT = {"position": (0.15, -1.75, 1.3), "look_at": (0.75, 0.05, 0.6), "up": (0.0, 0.0, 1.0)}
-FRUSTUM_SCALE = 0.18  # [m] drawn depth of the camera frustum
-FRUSTUM_IMAGE_PX = (320, 240)  # the image on the frustum is sent at this size
-CAMERA_COLOR = (255, 140, 40)  # orange, as the current features in the image
-GOAL_COLOR = (60, 190, 60)  # green, as the desired features
-TRAIL_PERIOD = 0.25  # [s] the whole trail is re-sent at most this often
+SLOW_PERIOD = 0.25  # [s] point sets, arrows and paths are re-sent at most this often
+IMAGE_PERIOD = 0.1  # [s] between two images on a frustum
+FRUSTUM_IMAGE_PX = 320  # images on frustums are sent at most this wide
+
+
+def _node(kind: str, name: str) -> str:
+    return f"/{kind}/" + re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
 class SceneView:
-    """Draws one lesson's run into the scene of ``client`` (one browser tab)."""
+    """Draws views into the scene of ``client`` (one browser tab)."""
 
     def __init__(self, client, arm: ArmVisual | None):
         self.scene = scene = client.scene
         scene.set_up_direction("+z")
         scene.configure_default_lights(cast_shadow=False)  # shadows halve software-WebGL rates
         scene.add_grid("/grid", width=3.0, height=3.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
-        scene.add_frame("/world", axes_length=0.2, axes_radius=0.006)
         self.arm = ArmView(scene, arm) if arm is not None else None
-        self.ee = scene.add_frame("/ee", axes_length=0.08, axes_radius=0.004)
-        self.camera = scene.add_frame("/camera", axes_length=0.08, axes_radius=0.004)
-        self.frustum = None
-        self.goal = None
-        self.target = None
-        self.points = None
-        self.trail = None
-        self.revision = -1
-        self._next_trail = 0.0
+        self.handles: dict[str, object] = {}
+        self.keys: dict[str, tuple] = {}  # what each handle was made from (re-made if changed)
+        self._next_slow = 0.0
+        self._next_image = 0.0
 
-    def _new_run(self, snap: Snapshot) -> None:
-        """Objects whose shape depends on the run (target size, camera model, goal)."""
-        scene = self.scene
-        self.frustum = scene.add_camera_frustum(
-            "/camera/frustum",
-            fov=snap.fov_y,
-            aspect=snap.aspect,
-            scale=FRUSTUM_SCALE,
-            thickness=0.004,
-            color=CAMERA_COLOR,
-        )
-        if snap.T_world_cam_goal is not None:
-            wxyz, position = wxyz_position(snap.T_world_cam_goal)
-            self.goal = scene.add_camera_frustum(
-                "/goal_camera",
-                fov=snap.fov_y,
-                aspect=snap.aspect,
-                scale=FRUSTUM_SCALE,
-                thickness=0.003,
-                color=GOAL_COLOR,
-                wxyz=wxyz,
-                position=position,
-            )
-        elif self.goal is not None:
-            self.goal.remove()
-            self.goal = None
-        wxyz, position = wxyz_position(snap.T_world_target)
-        scene.add_frame(
-            "/target", axes_length=0.08, axes_radius=0.004, wxyz=wxyz, position=position
-        )
-        side = snap.target_side_m
-        # viser draws an image centred in its frame's xy-plane with columns along +x and rows
-        # along +y, as the texture's pixels (a, b) map to the target's (X, Y): no flip (checked
-        # with a marked dot under a point at its 3D position, seen from +z).
-        self.target = scene.add_image(
-            "/target/texture",
-            np.ascontiguousarray(snap.target_texture_bgr[:, :, ::-1]),  # BGR -> RGB
-            render_width=side,
-            render_height=side,
-            format="jpeg",
-        )
-        self.points = scene.add_point_cloud(
-            "/target/points",
-            snap.points_target,
-            colors=(20, 20, 20),
-            point_size=0.02,
-            point_shape="circle",
-        )
-
-    def update(self, snap: Snapshot, send_image: bool) -> None:
-        """Move everything to the snapshot's state; ``send_image``: refresh the frustum image."""
-        new_run = snap.revision != self.revision
-        if new_run:
-            self._new_run(snap)
-            self.revision = snap.revision
-        if self.arm is not None:
-            self.arm.visible = snap.q.size > 0  # the ideal device has no arm
-            if snap.q.size:
-                self.arm.update(snap.q)
-        self.ee.wxyz, self.ee.position = wxyz_position(snap.T_world_ee)
-        self.camera.wxyz, self.camera.position = wxyz_position(snap.T_world_cam)
-        if send_image and snap.image_rgb is not None:
-            w, h = FRUSTUM_IMAGE_PX
-            image = snap.image_rgb
-            self.frustum.image = image[
-                :: max(1, image.shape[0] // h), :: max(1, image.shape[1] // w)
-            ]
+    def update(self, view: View) -> None:
         now = time.monotonic()
-        if new_run or now >= self._next_trail or snap.stop_reason or not snap.playing:
-            self._next_trail = now + TRAIL_PERIOD
-            self._draw_trail(snap.camera_path_world)
+        slow = now >= self._next_slow
+        images = now >= self._next_image
+        if slow:
+            self._next_slow = now + SLOW_PERIOD
+        if images:
+            self._next_image = now + IMAGE_PERIOD
+        seen: set[str] = set()
+        if self.arm is not None:
+            self.arm.visible = view.arm_q is not None
+            if view.arm_q is not None:
+                self.arm.update(view.arm_q)
+        for f in view.frames:
+            node = self._keep(seen, "frame", f.name, (f.axes_length,), self._make_frame, f)
+            self._pose(node, f.T_world)
+        for c in view.cameras:
+            key = (c.fov_y, c.aspect, c.color, c.scale)
+            node = self._keep(seen, "camera", c.name, key, self._make_camera, c)
+            self._pose(node, c.T_world_cam)
+            if c.image_rgb is not None and (images or node + "#img" not in self.keys):
+                step = max(1, c.image_rgb.shape[1] // FRUSTUM_IMAGE_PX)
+                self.handles[node].image = np.ascontiguousarray(c.image_rgb[::step, ::step])
+                self.keys[node + "#img"] = ()
+        for p in view.planes:
+            key = (id(p.texture_rgb), p.side)
+            node = self._keep(seen, "plane", p.name, key, self._make_plane, p)
+            self._pose(node, p.T_world)
+        for item in view.points:
+            self._slow(seen, slow, "points", item.name, self._make_points, item)
+        for item in view.arrows:
+            self._slow(seen, slow, "arrows", item.name, self._make_arrows, item)
+        for item in view.lines:
+            if len(item.points_world) >= 2:
+                self._slow(seen, slow, "line", item.name, self._make_line, item)
+        for node in [n for n in self.handles if n not in seen]:
+            self.handles.pop(node).remove()
+            self.keys.pop(node, None)
+            self.keys.pop(node + "#img", None)
 
-    def _draw_trail(self, path: np.ndarray) -> None:
-        if len(path) >= 2:
-            segments = np.stack([path[:-1], path[1:]], axis=1)
-            self.trail = self.scene.add_line_segments(
-                "/trail", segments, colors=CAMERA_COLOR, thickness=0.004
-            )
-        elif self.trail is not None:
-            self.trail.remove()
-            self.trail = None
+    def _keep(self, seen: set[str], kind: str, name: str, key: tuple, make, item) -> str:
+        """The node of a lasting item: made once, made again when ``key`` changes."""
+        node = _node(kind, name)
+        seen.add(node)
+        if self.keys.get(node) != key:
+            if node in self.handles:
+                self.handles[node].remove()
+            self.handles[node] = make(node, item)
+            self.keys[node] = key
+            self.keys.pop(node + "#img", None)
+        return node
+
+    def _slow(self, seen: set[str], slow: bool, kind: str, name: str, make, item) -> None:
+        """An item sent whole, at most every SLOW_PERIOD (and at once when new)."""
+        node = _node(kind, name)
+        seen.add(node)
+        if slow or node not in self.handles:
+            self.handles[node] = make(node, item)
+
+    # --- how each kind of item is made (viser calls) -----------------------------------
+    def _make_frame(self, node: str, f: Frame):
+        return self.scene.add_frame(node, axes_length=f.axes_length, axes_radius=f.axes_length / 20)
+
+    def _make_camera(self, node: str, c: CameraView):
+        return self.scene.add_camera_frustum(
+            node, fov=c.fov_y, aspect=c.aspect, scale=c.scale, thickness=0.004, color=c.color
+        )
+
+    def _make_plane(self, node: str, p: TexturedPlane):
+        return self.scene.add_image(
+            node, p.texture_rgb, render_width=p.side, render_height=p.side, format="jpeg"
+        )
+
+    def _make_points(self, node: str, s: PointSet):
+        points = np.asarray(s.points_world, dtype=np.float32)
+        return self.scene.add_point_cloud(
+            node, points, colors=s.color, point_size=s.size, point_shape="circle"
+        )
+
+    def _make_arrows(self, node: str, a: ArrowSet):
+        starts = np.asarray(a.starts_world, dtype=float)
+        segments = np.stack([starts, starts + a.scale * np.asarray(a.vectors_world)], axis=1)
+        return self.scene.add_arrows(
+            node, segments, colors=a.color, shaft_radius=0.004, head_radius=0.01, head_length=0.02
+        )
+
+    def _make_line(self, node: str, line: Polyline):
+        path = np.asarray(line.points_world, dtype=float)
+        segments = np.stack([path[:-1], path[1:]], axis=1)
+        return self.scene.add_line_segments(
+            node, segments, colors=line.color, thickness=line.thickness
+        )
+
+    def _pose(self, node: str, T: np.ndarray) -> None:
+        self.handles[node].wxyz, self.handles[node].position = wxyz_position(T)

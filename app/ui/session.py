@@ -14,8 +14,6 @@ import threading
 import time
 from typing import Any
 
-import numpy as np
-
 from app.lesson import Lesson, Param, ParamError
 from app.runner import SPEEDS, LessonRunner, Snapshot
 from app.ui.arm3d import panda_visual
@@ -32,7 +30,6 @@ log = logging.getLogger(__name__)
 RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
 SPEED_LABELS = tuple(f"x{s:g}" for s in SPEEDS)
 PLOT_PERIOD = 0.2  # [s] between two plot updates
-FRUSTUM_IMAGE_PERIOD = 0.1  # [s] between two images on the 3D frustum
 
 
 def lesson_label(lesson: Lesson) -> str:
@@ -104,9 +101,13 @@ class Session:
         gui = self.client.gui
         add = self._add
         add(gui.add_markdown(f"**{escape(lesson.title)}** · {escape(lesson.summary)}"))
-        self.image = add(
-            gui.add_image(np.zeros((480, 640, 3), np.uint8), label="camera image", format="jpeg")
-        )
+        first = runner.loop.view()
+        self._images: dict[str, Any] = {}
+        for panel in first.images:
+            self._images[panel.name] = add(
+                gui.add_image(panel.image_rgb, label=panel.caption or panel.name, format="jpeg")
+            )
+        self.readout = add(gui.add_markdown(first.readout, visible=bool(first.readout)))
         self.status = add(gui.add_markdown("starting…"))
         run = add(gui.add_button_group("Run", options=RUN_BUTTONS))
         run.on_click(lambda event: self._run_command(event.target.value))
@@ -121,8 +122,7 @@ class Session:
             self.guide = GuidePanel(gui, lesson, self._step_changed)
         with tabs.add_tab("Parameters"):
             self._add_inputs(gui, lesson)
-        with tabs.add_tab("Plots"):
-            self.plots = LivePlots(gui, runner.loop.scene.points_target.shape[0])
+        self.plots = LivePlots(gui, tabs.add_tab("Plots"))
         with tabs.add_tab("Equations"):
             for eq in lesson.equations:
                 gui.add_markdown(equation_markdown(eq))
@@ -131,7 +131,6 @@ class Session:
         )
         download.on_click(self._download)
         self._next_plot = 0.0
-        self._next_frustum = 0.0
 
     def _add_inputs(self, gui, lesson: Lesson) -> None:
         live = [p for p in lesson.params if p.live]
@@ -210,19 +209,29 @@ class Session:
         if self._closed or self.lesson is None or snap.lesson_id != self.lesson.id:
             return
         now = time.monotonic()
-        if snap.image_rgb is not None:
-            self.image.image = snap.image_rgb
+        view = snap.view
+        for panel in view.images:
+            handle = self._images.get(panel.name)
+            if handle is None:  # a panel the first view did not have: at the end of the list
+                handle = self._images[panel.name] = self._add(
+                    self.client.gui.add_image(panel.image_rgb, label=panel.caption or panel.name,
+                                              format="jpeg", order=self.readout.order - 0.5)
+                )  # fmt: skip
+            else:
+                handle.image = panel.image_rgb
+        if view.images:
             self.frames_sent += 1
+        if view.readout != self.readout.content:
+            self.readout.content = view.readout
+            self.readout.visible = bool(view.readout)
         notice = snap.notice or self._ui_notice
         status = f"**{escape(snap.status())}**"
         if notice:
             status += f"<br>⚠ {escape(notice)}"
         self.status.content = status
-        self.scene.update(snap, send_image=now >= self._next_frustum)
-        if now >= self._next_frustum:
-            self._next_frustum = now + FRUSTUM_IMAGE_PERIOD
+        self.scene.update(view)
         if now >= self._next_plot or snap.stop_reason is not None or not snap.playing:
-            self.plots.update(snap)
+            self.plots.update(view.plots)
             self._next_plot = now + PLOT_PERIOD
         self.guide.show(snap.steps_done)
         for name, value in snap.reverted.items():

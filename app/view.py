@@ -1,0 +1,126 @@
+"""What a lesson shows, in data: the browser draws a :class:`View`, whatever made it.
+
+A lesson's loop (anything with ``step()``, ``view()`` and the loop state the runner reads)
+describes its 3D scene, image panels, plots and numbers here; the UI (app/ui) draws any view
+with no lesson code. Every item has a ``name``: an item keeps its name from one view to the
+next, so the UI updates it in place; a name that disappears is removed. Poses are ``T_world_x``
+(4x4, metres), colours RGB 0-255, images RGB uint8. Nothing here imports viser.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "ArrowSet",
+    "CameraView",
+    "Frame",
+    "ImagePanel",
+    "Plot",
+    "PointSet",
+    "Polyline",
+    "TexturedPlane",
+    "View",
+]
+
+Color = tuple[int, int, int]
+
+
+@dataclass
+class Frame:
+    """Coordinate axes (x red, y green, z blue) at ``T_world``."""
+
+    name: str
+    T_world: np.ndarray
+    axes_length: float = 0.08  # [m]
+
+
+@dataclass
+class CameraView:
+    """A camera frustum at ``T_world_cam`` (OpenCV axes), with its image on it if given."""
+
+    name: str
+    T_world_cam: np.ndarray
+    fov_y: float  # [rad] vertical field of view
+    aspect: float  # width / height
+    color: Color = (255, 140, 40)
+    image_rgb: np.ndarray | None = None
+    scale: float = 0.18  # [m] drawn depth of the frustum
+
+
+@dataclass
+class PointSet:
+    name: str
+    points_world: np.ndarray  # (N,3) [m]
+    color: Color = (20, 20, 20)
+    size: float = 0.02  # [m]
+
+
+@dataclass
+class ArrowSet:
+    """Arrows from ``starts`` along ``vectors`` (both (N,3), world, metres after ``scale``)."""
+
+    name: str
+    starts_world: np.ndarray
+    vectors_world: np.ndarray
+    color: Color = (220, 40, 40)
+    scale: float = 1.0  # drawn length = scale * |vector|
+
+
+@dataclass
+class Polyline:
+    """A path through ``points_world`` (M,3), e.g. a trail."""
+
+    name: str
+    points_world: np.ndarray
+    color: Color = (255, 140, 40)
+    thickness: float = 0.004  # [m]
+
+
+@dataclass
+class TexturedPlane:
+    """A square image lying in the xy-plane of ``T_world``, centred, columns along +x."""
+
+    name: str
+    T_world: np.ndarray
+    texture_rgb: np.ndarray
+    side: float  # [m]
+
+
+@dataclass
+class ImagePanel:
+    """An image shown in the panel (a camera's view, a projection, a diagram)."""
+
+    name: str
+    image_rgb: np.ndarray
+    caption: str = ""
+
+
+@dataclass
+class Plot:
+    """A live plot: one x and named series (label, values), all the same length."""
+
+    name: str
+    x: np.ndarray
+    series: tuple[tuple[str, np.ndarray], ...]
+    x_label: str = "t [s]"
+    log_y: bool = False
+
+
+@dataclass
+class View:
+    """Everything a lesson shows at one instant."""
+
+    frames: list[Frame] = field(default_factory=list)
+    cameras: list[CameraView] = field(default_factory=list)
+    points: list[PointSet] = field(default_factory=list)
+    arrows: list[ArrowSet] = field(default_factory=list)
+    lines: list[Polyline] = field(default_factory=list)
+    planes: list[TexturedPlane] = field(default_factory=list)
+    arm_q: np.ndarray | None = None  # [rad] joint positions of the Panda; None: no arm
+    images: list[ImagePanel] = field(default_factory=list)
+    plots: list[Plot] = field(default_factory=list)
+    readout: str = ""  # markdown made by the lesson from numbers (never from user text)
+    metric: str = ""  # the number that says how the run goes, for the status line
