@@ -203,6 +203,8 @@ def _run(args) -> int:
             trace.save(out)
         except OSError as err:
             raise UsageError(f"--out {out}: {err.strerror or err}") from None
+        except ValueError as err:  # a suffix this lesson's record cannot be written as
+            raise UsageError(f"--out {out}: {err}") from None
     if args.json:
         print(
             json.dumps(

@@ -223,6 +223,10 @@ class ServoLoop:
         """The record so far (``stop_reason`` is "running" until the run stops)."""
         return self.recorder.finish(self.stop_reason or "running")
 
+    def csv(self) -> str:
+        """The run so far as CSV (the trace's columns)."""
+        return self.trace().to_csv()
+
     def view(self) -> View:
         """What the browser shows of this loop now."""
         if self._view is None:

@@ -12,8 +12,8 @@ tick (at most ``max_fps`` times a second) or any change it hands a :class:`Snaps
 ``sink``. Nothing here imports viser: the same runner serves a browser tab or a test.
 
 A lesson's loop is anything with ``step() -> bool``, ``k``, ``t``, ``settings.period``,
-``stopped``, ``converged``, ``stop_reason``, ``trace()`` (for the CSV) and ``view()`` (an
-:class:`~app.view.View`); :class:`~app.loop.ServoLoop` is one.
+``stopped``, ``converged``, ``stop_reason``, ``csv()`` and ``view()`` (an
+:class:`~app.view.View`): :class:`~app.loop.ServoLoop` and :class:`~app.scene_loop.SceneLoop`.
 """
 
 from __future__ import annotations
@@ -158,7 +158,7 @@ class LessonRunner:
     def trace_csv(self) -> str:
         """The run so far as CSV text (safe from any thread)."""
         with self.lock:
-            return self.loop.trace().to_csv()
+            return self.loop.csv()
 
     def _send(
         self,
