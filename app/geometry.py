@@ -23,12 +23,15 @@ __all__ = [
     "adjoint",
     "angle_axis_to_rotation",
     "compose",
+    "compose_rt",
     "exp_screw",
     "format_pose",
     "inverse",
     "log_pose",
     "make_pose",
     "parse_pose",
+    "pose_from_vector",
+    "pose_to_vector",
     "pose_from_xyz_deg",
     "pose_to_xyz_deg",
     "rotation_angle",
@@ -59,6 +62,30 @@ def compose(*poses: np.ndarray) -> np.ndarray:
     for T in poses[1:]:
         out = out @ T
     return out
+
+
+def compose_rt(R_x_y, t_x_y, R_y_z, t_y_z) -> tuple[np.ndarray, np.ndarray]:
+    """``^x x_z = ^x x_y o ^y x_z`` written out.
+
+    ``R_xz = R_xy R_yz`` (7) and ``t_xz = R_xy t_yz + t_xy`` (8).
+    """
+    R_x_y = np.asarray(R_x_y, dtype=float)
+    return R_x_y @ R_y_z, R_x_y @ np.asarray(t_y_z, dtype=float) + t_x_y
+
+
+def pose_to_vector(T: np.ndarray) -> np.ndarray:
+    """The pose as ``r = [x, y, z, roll, pitch, yaw]`` in R^6 (m, rad; Section II-A).
+
+    Roll-pitch-yaw is a local parameterisation: at pitch = +/-90 deg only roll -/+ yaw is
+    defined (gimbal lock), and :func:`rotation_to_rpy` picks one of the many ``r``.
+    """
+    return np.concatenate([T[:3, 3], rotation_to_rpy(T[:3, :3])])
+
+
+def pose_from_vector(r) -> np.ndarray:
+    """Inverse of :func:`pose_to_vector`: the pose of ``r = [x, y, z, roll, pitch, yaw]``."""
+    x, y, z, roll, pitch, yaw = (float(v) for v in r)
+    return make_pose(rpy_to_rotation(roll, pitch, yaw), [x, y, z])
 
 
 def inverse(T_a_b: np.ndarray) -> np.ndarray:

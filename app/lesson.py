@@ -69,6 +69,7 @@ class Param:
     step: float | None = None
     choices: tuple[str, ...] = ()
     live: bool = True
+    group: str = ""  # inputs with the same group sit together in the browser (a folder)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:

@@ -188,6 +188,16 @@ class PandaArm:
     def q(self) -> np.ndarray:
         return self._q
 
+    def set_q(self, q: np.ndarray) -> None:
+        """Place the arm at joint positions ``q`` [rad] (checked against the limits)."""
+        q = np.array(q, dtype=float)
+        if q.shape != (self.model.nq,):
+            raise ValueError(f"the Panda has {self.model.nq} joints, got q of shape {q.shape}")
+        if np.any(q < self.lower - 1e-9) or np.any(q > self.upper + 1e-9):
+            raise ValueError("q is outside the Panda's joint limits")
+        self._q = q
+        self._update()
+
     def _update(self) -> None:
         pin.framesForwardKinematics(self.model, self.data, self._q)
 

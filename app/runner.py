@@ -50,6 +50,7 @@ class Snapshot:
     playing: bool
     stop_reason: str | None  # None while the run goes on
     view: View
+    animated: bool  # False: a scene that only the parameters change (no time, no run controls)
     current_step: int
     steps_done: tuple[bool, ...]
     notice: str = ""  # a message for the student (e.g. why a change was refused)
@@ -61,6 +62,8 @@ class Snapshot:
 
     def status(self) -> str:
         """One line: time, samples, the view's metric, and running / converged / the reason."""
+        if not self.animated:
+            return self.view.metric
         if self.stop_reason is None:
             state = "running" if self.playing else "paused"
         elif self.converged:
@@ -303,6 +306,7 @@ class LessonRunner:
             playing=self.playing,
             stop_reason=loop.stop_reason,
             view=loop.view(),
+            animated=getattr(loop, "animated", True),
             current_step=self.current_step,
             steps_done=tuple(self.steps_done),
             notice=self._notice,

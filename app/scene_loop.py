@@ -46,6 +46,11 @@ class SceneLoop:
         self.stop_reason: str | None = None
 
     @property
+    def animated(self) -> bool:
+        """Whether time changes the scene (else the browser shows no run controls)."""
+        return self.advance is not None
+
+    @property
     def t(self) -> float:
         return self.k * self.settings.period
 

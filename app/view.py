@@ -35,6 +35,7 @@ class Frame:
     name: str
     T_world: np.ndarray
     axes_length: float = 0.08  # [m]
+    label: str = ""  # text drawn at the origin (plain text)
 
 
 @dataclass

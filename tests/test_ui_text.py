@@ -20,7 +20,7 @@ EQUATIONS = [
 @pytest.mark.parametrize("eq", EQUATIONS)
 def test_every_lesson_equation_renders_as_mathml(eq) -> None:
     md = equation_markdown(eq)
-    assert f"**({eq.number})**" in md
+    assert f"**({escape(eq.number)})**" in md
     assert '<math xmlns="http://www.w3.org/1998/Math/MathML" display="block">' in md
     assert "\\" not in md.split("<math", 1)[1].split("</math>")[0], "LaTeX left unconverted"
 

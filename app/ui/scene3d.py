@@ -57,7 +57,7 @@ class SceneView:
             if view.arm_q is not None:
                 self.arm.update(view.arm_q)
         for f in view.frames:
-            node = self._keep(seen, "frame", f.name, (f.axes_length,), self._make_frame, f)
+            node = self._keep(seen, "frame", f.name, (f.axes_length, f.label), self._make_frame, f)
             self._pose(node, f.T_world)
         for c in view.cameras:
             key = (c.fov_y, c.aspect, c.color, c.scale)
@@ -104,7 +104,12 @@ class SceneView:
 
     # --- how each kind of item is made (viser calls) -----------------------------------
     def _make_frame(self, node: str, f: Frame):
-        return self.scene.add_frame(node, axes_length=f.axes_length, axes_radius=f.axes_length / 20)
+        handle = self.scene.add_frame(
+            node, axes_length=f.axes_length, axes_radius=f.axes_length / 20
+        )
+        if f.label:  # a child node: it moves with the frame and goes with it
+            self.scene.add_label(node + "/label", f.label, position=(0.0, 0.0, -0.03))
+        return handle
 
     def _make_camera(self, node: str, c: CameraView):
         return self.scene.add_camera_frustum(

@@ -109,20 +109,21 @@ class Session:
             )
         self.readout = add(gui.add_markdown(first.readout, visible=bool(first.readout)))
         self.status = add(gui.add_markdown("starting…"))
-        run = add(gui.add_button_group("Run", options=RUN_BUTTONS))
-        run.on_click(lambda event: self._run_command(event.target.value))
-        speed = add(
-            gui.add_dropdown(
-                "speed", options=SPEED_LABELS, initial_value="x1", hint="multiple of real time"
+        if getattr(runner.loop, "animated", True):  # a static scene has no time to run
+            run = add(gui.add_button_group("Run", options=RUN_BUTTONS))
+            run.on_click(lambda event: self._run_command(event.target.value))
+            speed = add(
+                gui.add_dropdown(
+                    "speed", options=SPEED_LABELS, initial_value="x1", hint="multiple of real time"
+                )
             )
-        )
-        speed.on_update(lambda event: self._set_speed(event.target.value))
+            speed.on_update(lambda event: self._set_speed(event.target.value))
         tabs = add(gui.add_tab_group())
         with tabs.add_tab("Guide"):
             self.guide = GuidePanel(gui, lesson, self._step_changed)
         with tabs.add_tab("Parameters"):
             self._add_inputs(gui, lesson)
-        self.plots = LivePlots(gui, tabs.add_tab("Plots"))
+        self.plots = LivePlots(gui, tabs.add_tab("Plots")) if first.plots else None
         with tabs.add_tab("Equations"):
             for eq in lesson.equations:
                 gui.add_markdown(equation_markdown(eq))
@@ -133,15 +134,14 @@ class Session:
         self._next_plot = 0.0
 
     def _add_inputs(self, gui, lesson: Lesson) -> None:
-        live = [p for p in lesson.params if p.live]
-        start = [p for p in lesson.params if not p.live]
+        """One folder per group of parameters: live ones first, then those of the start."""
         values = lesson.defaults()
-        for title, params in (
-            ("Live: act on the running loop", live),
-            ("Start: restart the run", start),
-        ):
-            if not params:
-                continue
+        folders: dict[str, list[Param]] = {}
+        for p in sorted(lesson.params, key=lambda p: not p.live):  # stable: declared order
+            kind = "Live" if p.live else "Start (restarts the run)"
+            title = f"{kind}: {p.group}" if p.group else kind
+            folders.setdefault(title, []).append(p)
+        for title, params in folders.items():
             with gui.add_folder(title):
                 for p in params:
                     self._inputs[p.name] = add_param_input(
@@ -230,7 +230,9 @@ class Session:
             status += f"<br>⚠ {escape(notice)}"
         self.status.content = status
         self.scene.update(view)
-        if now >= self._next_plot or snap.stop_reason is not None or not snap.playing:
+        if self.plots is not None and (
+            now >= self._next_plot or snap.stop_reason is not None or not snap.playing
+        ):
             self.plots.update(view.plots)
             self._next_plot = now + PLOT_PERIOD
         self.guide.show(snap.steps_done)

@@ -1,0 +1,316 @@
+"""Lesson 2a-transforms: frames, poses and their composition (tutorial II-A, eqs 1-8).
+
+The Panda's joints move the end-effector frame e (and the camera c riding on it); sliders place
+the target t in the world and a point P on the target. P's coordinates are shown in all four
+frames, the camera pose is composed by eqs (7)-(8), and the end-effector pose is written as
+the vector r = [x, y, z, roll, pitch, yaw] and back.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app import geometry as geo
+from app.camera import Camera, Intrinsics
+from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.render import Overlay, TargetRenderer
+from app.robot import PANDA_HOME_Q, PandaArm
+from app.scene import square_target
+from app.scene_loop import SceneLoop
+from app.view import ArrowSet, CameraView, Frame, ImagePanel, PointSet, TexturedPlane, View
+
+ID = "2a-transforms"
+JOINTS = tuple(f"q{i + 1}" for i in range(7))
+POINT_COLOR = (200, 30, 200)  # magenta: P and its coordinate vectors
+X_0C, X_0E, X_EC = (f"<sup>{a}</sup>x<sub>{b}</sub>" for a, b in ("0c", "0e", "ec"))  # as HTML
+
+
+def _joint_params() -> tuple[Param, ...]:
+    arm = PandaArm()
+    out = []
+    for i, name in enumerate(JOINTS):
+        low = math.ceil(math.degrees(arm.lower[i]))  # whole degrees inside the limits
+        high = math.floor(math.degrees(arm.upper[i]))
+        home = round(math.degrees(PANDA_HOME_Q[i]))
+        out.append(Param(name, "float", float(home), f"angle of joint {i + 1}", "deg", low, high,
+                         1.0, group="arm joints (they move e and c)"))  # fmt: skip
+    return tuple(out)
+
+
+def _target_params() -> tuple[Param, ...]:
+    group = "target t in the world"
+    specs = (
+        ("target_x", 1.15, "m", -1.0, 2.0, 0.01),
+        ("target_y", 0.0, "m", -1.5, 1.5, 0.01),
+        ("target_z", 0.85, "m", 0.0, 2.0, 0.01),
+        ("target_roll", -90.0, "deg", -180.0, 180.0, 1.0),
+        ("target_pitch", 0.0, "deg", -90.0, 90.0, 1.0),
+        ("target_yaw", -90.0, "deg", -180.0, 180.0, 1.0),
+    )
+    return tuple(
+        Param(name, "float", default, f"{name.split('_')[1]} of ^0 x_t", unit, low, high, step,
+              group=group)
+        for name, default, unit, low, high, step in specs
+    )  # fmt: skip
+
+
+PARAMS = (
+    *_joint_params(),
+    *_target_params(),
+    Param("P_x", "float", 0.05, "x of P in the target frame", "m", -0.3, 0.3, 0.01,
+          group="point P on the target"),
+    Param("P_y", "float", -0.05, "y of P in the target frame", "m", -0.3, 0.3, 0.01,
+          group="point P on the target"),
+    Param("P_z", "float", 0.0, "z of P in the target frame (0: on its face)", "m", -0.3, 0.3,
+          0.01, group="point P on the target"),
+)  # fmt: skip
+
+EQUATIONS = (
+    Equation("1-2", r"{}^{x}P = {}^{x}x_{y}({}^{y}P) = {}^{x}R_{y}\,{}^{y}P + {}^{x}t_{y}",
+             "a pose as a change of coordinates"),
+    Equation("5-6", r"{}^{x}P = ({}^{x}x_{y} \circ {}^{y}x_{z})({}^{z}P) = {}^{x}x_{z}({}^{z}P)",
+             "composition"),
+    Equation("7", r"{}^{x}R_{z} = {}^{x}R_{y}\,{}^{y}R_{z}", "rotation of the composition"),
+    Equation("8", r"{}^{x}t_{z} = {}^{x}R_{y}\,{}^{y}t_{z} + {}^{x}t_{y}",
+             "translation of the composition"),
+    Equation("r", r"r = \begin{bmatrix} x & y & z & \phi & \theta & \psi \end{bmatrix}^{T}"
+             r" \in \mathbb{R}^{6}, \quad R = R_{z}(\psi) R_{y}(\theta) R_{x}(\phi)",
+             "a pose as six numbers: position and roll, pitch, yaw (local: fails at pitch 90°)"),
+)  # fmt: skip
+
+
+# --- the scene -----------------------------------------------------------------------------
+def _poses(loop: SceneLoop) -> dict[str, np.ndarray]:
+    """``^0 x_f`` for every frame f, from the current parameters."""
+    p = loop.params
+    arm: PandaArm = loop.state["arm"]
+    arm.set_q(np.radians([p[j] for j in JOINTS]))
+    rpy = np.radians([p["target_roll"], p["target_pitch"], p["target_yaw"]])
+    T_0_t = geo.make_pose(geo.rpy_to_rotation(*rpy), [p["target_x"], p["target_y"], p["target_z"]])
+    return {"0": np.eye(4), "e": arm.T_world_ee().copy(), "c": arm.T_world_cam().copy(),
+            "t": T_0_t}  # fmt: skip
+
+
+def point_coordinates(loop: SceneLoop) -> dict[str, np.ndarray]:
+    """P in every frame: ^tP from the sliders, then ^fP = (^0x_f)^-1 (^0x_t (^tP)) (eq 1)."""
+    poses = _poses(loop)
+    P_t = np.array([loop.params["P_x"], loop.params["P_y"], loop.params["P_z"]])
+    P_0 = geo.transform_points(poses["t"], P_t[None])[0]
+    return {f: geo.transform_points(geo.inverse(T), P_0[None])[0] for f, T in poses.items()}
+
+
+def _fmt(v) -> str:
+    return " ".join(f"{x:+.3f}" for x in v)
+
+
+def _readout(poses, coords) -> str:
+    T_e_c = geo.inverse(poses["e"]) @ poses["c"]
+    R, t = geo.compose_rt(poses["e"][:3, :3], poses["e"][:3, 3], T_e_c[:3, :3], T_e_c[:3, 3])
+    gap_78 = max(np.abs(R - poses["c"][:3, :3]).max(), np.abs(t - poses["c"][:3, 3]).max())
+    r = geo.pose_to_vector(poses["e"])
+    back = np.abs(geo.pose_from_vector(r) - poses["e"]).max()
+    names = {"t": "t (target)", "c": "c (camera)", "e": "e (end-effector)", "0": "0 (base)"}
+    rows = "\n".join(f"| {names[f]} | {_fmt(coords[f])} |" for f in ("t", "c", "e", "0"))
+    return (
+        "| frame | coordinates of P [m] |\n|---|---|\n"
+        f"{rows}\n\n"
+        f"**(7)-(8)**: {X_0C} = {X_0E} ∘ {X_EC}, t = [{_fmt(t)}] m; "
+        f"largest difference from the camera's pose: {gap_78:.1e}\n\n"
+        f"**r** of <sup>0</sup>x<sub>e</sub>: [{_fmt(r[:3])}] m, roll pitch yaw "
+        f"[{_fmt(np.degrees(r[3:]))}] deg; pose(r) − {X_0E}: {back:.1e}"
+    )
+
+
+def _draw(loop: SceneLoop) -> View:
+    poses = _poses(loop)
+    coords = point_coordinates(loop)
+    P_0 = coords["0"]
+    labels = {"0": "0", "e": "e", "c": "c", "t": "t"}
+    frames = [
+        Frame(f"frame {f}", T, 0.15 if f == "0" else 0.1, labels[f]) for f, T in poses.items()
+    ]
+    starts = np.array([T[:3, 3] for T in poses.values()])
+    camera: Camera = loop.state["camera"]
+    renderer: TargetRenderer = loop.state["renderer"]
+    T_c_t = geo.inverse(poses["c"]) @ poses["t"]
+    seen = camera.project(geo.transform_points(T_c_t, np.array([[*coords["t"]]])))
+    image = renderer.render(T_c_t, Overlay(features_px=seen.px))[:, :, ::-1]
+    texture = np.ascontiguousarray(renderer.texture[:, :, ::-1])
+    intr = camera.intrinsics
+    return View(
+        frames=frames,
+        cameras=[CameraView("camera c", poses["c"], intr.fov_y_rad, intr.aspect, image_rgb=image)],
+        points=[PointSet("P", P_0[None], POINT_COLOR, 0.03)],
+        arrows=[ArrowSet("coordinate vectors of P", starts, P_0[None] - starts, POINT_COLOR)],
+        planes=[TexturedPlane("target", poses["t"], texture, renderer.plane_side_m)],
+        arm_q=loop.state["arm"].q.copy(),
+        images=[ImagePanel("camera c sees P", image, "camera c: the target, P as the orange dot")],
+        readout=_readout(poses, coords),
+        metric=f"P in the base: [{_fmt(P_0)}] m",
+    )
+
+
+def build(params) -> SceneLoop:
+    loop = SceneLoop(params, _draw)
+    camera = Camera(Intrinsics())
+    loop.state.update(
+        arm=PandaArm(),
+        camera=camera,
+        renderer=TargetRenderer(camera.intrinsics, square_target(0.2)),
+    )
+    configure(loop, params)
+    return loop
+
+
+def configure(loop: SceneLoop, params) -> None:
+    loop.params.update(params)
+    coords = point_coordinates(loop)
+    loop.record(**{f"P_{f}_{axis}": coords[f][i] for f in coords for i, axis in enumerate("xyz")})
+
+
+# --- guided steps ----------------------------------------------------------------------------
+def _moved(p, name: str) -> bool:
+    return p[name] != next(q.default for q in PARAMS if q.name == name)
+
+
+STEPS = (
+    Step(
+        "Four frames",
+        "Every frame is drawn as axes: **x red, y green, z blue**. **0** is the robot's base "
+        "(the world here), **e** the end-effector, **c** the camera riding on it, **t** the "
+        "target. A pose <sup>x</sup>x<sub>y</sub> says where frame y is in frame x: a rotation "
+        "<sup>x</sup>R<sub>y</sub> and the origin <sup>x</sup>t<sub>y</sub>.",
+        "In Parameters, move joint q1: e and c swing together about the base; t stays.",
+        lambda loop, p: _moved(p, "q1"),
+    ),
+    Step(
+        "One point, four sets of coordinates",
+        "P is one point. Its coordinates depend on the frame you express them in; eq (1)-(2) "
+        "changes frame: <sup>x</sup>P = <sup>x</sup>R<sub>y</sub> <sup>y</sup>P + "
+        "<sup>x</sup>t<sub>y</sub>. "
+        "The table lists P in t, c, e and 0. The "
+        "magenta arrows go from each frame's origin to P.",
+        "Move P_x: <sup>t</sup>P changes by exactly that much along t's x; the others change, "
+        "each along its own axes.",
+        lambda loop, p: _moved(p, "P_x"),
+    ),
+    Step(
+        "Composition (7)-(8)",
+        "The camera's pose in the base is the hand's pose composed with the camera's pose on "
+        f"the hand: {X_0C} = {X_0E} ∘ {X_EC}. "
+        "Written out, R = R R (7) and t = R t + t (8): the "
+        "readout computes it that way and compares with the camera's pose from the arm's "
+        "kinematics. The difference is at the level of rounding.",
+        "Move q4 and q6: the composed pose follows; the difference stays near 1e-16.",
+        lambda loop, p: _moved(p, "q4") and _moved(p, "q6"),
+    ),
+    Step(
+        "A pose as six numbers, r",
+        "It is often convenient to write a pose as r = [x, y, z, roll, pitch, yaw]. This is a "
+        "*local* parameterisation: at pitch = ±90° roll and yaw turn about the same axis and "
+        "only their difference (or sum) is defined. r → pose always works; pose → r then picks "
+        "one r among many.",
+        "Set target_pitch to 90, then raise target_roll and target_yaw by the same amount: "
+        "the target does not turn (only yaw − roll counts there).",
+        lambda loop, p: abs(p["target_pitch"]) >= 89.0,
+    ),
+    Step(
+        "Inverses",
+        "Each pose has an inverse, <sup>y</sup>x<sub>x</sub> = "
+        "(<sup>x</sup>x<sub>y</sub>)<sup>−1</sup>, "
+        "with rotation R<sup>T</sup> and origin −R<sup>T</sup>t. "
+        "A pose composed with its inverse is the identity; that is how the table gets "
+        f"<sup>c</sup>P from <sup>0</sup>P: <sup>c</sup>P = ({X_0C})<sup>−1</sup>(<sup>0</sup>P).",
+        "Move the target far away (target_x = 2): <sup>t</sup>P does not change, every other "
+        "row does.",
+        lambda loop, p: p["target_x"] >= 1.9,
+    ),
+)
+
+
+# --- checks --------------------------------------------------------------------------------
+def _random_poses(rng, n):
+    out = []
+    for _ in range(n):
+        R = geo.angle_axis_to_rotation(rng.normal(size=3))
+        out.append(geo.make_pose(R, rng.uniform(-2.0, 2.0, 3)))
+    return out
+
+
+def check_composition() -> CheckResult:
+    rng = np.random.default_rng(7)
+    worst_R = worst_t = worst_P = 0.0
+    for T_xy, T_yz in zip(_random_poses(rng, 500), _random_poses(rng, 500), strict=True):
+        R, t = geo.compose_rt(T_xy[:3, :3], T_xy[:3, 3], T_yz[:3, :3], T_yz[:3, 3])
+        T_xz = geo.compose(T_xy, T_yz)
+        worst_R = max(worst_R, np.abs(R - T_xz[:3, :3]).max())
+        worst_t = max(worst_t, np.abs(t - T_xz[:3, 3]).max())
+        P_z = rng.uniform(-1, 1, (5, 3))
+        chained = geo.transform_points(T_xy, geo.transform_points(T_yz, P_z))  # (4)
+        worst_P = max(worst_P, np.abs(chained - geo.transform_points(T_xz, P_z)).max())  # (6)
+    ok = max(worst_R, worst_t, worst_P) < 1e-13
+    detail = (
+        f"500 random pairs: |R(7) - R| {worst_R:.1e}, |t(8) - t| {worst_t:.1e} m, "
+        f"|x_y(y_x_z(P)) - x_z(P)| {worst_P:.1e} m"
+    )
+    return CheckResult(ok, detail)
+
+
+def check_rpy_round_trip() -> CheckResult:
+    rng = np.random.default_rng(8)
+    worst_r = worst_pose = 0.0
+    for _ in range(1000):
+        r = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-np.pi, np.pi, 3)])
+        r[4] = rng.uniform(-1.5, 1.5)  # pitch away from +/-90 deg
+        worst_r = max(worst_r, np.abs(geo.pose_to_vector(geo.pose_from_vector(r)) - r).max())
+    for T in _random_poses(rng, 500):
+        worst_pose = max(worst_pose, np.abs(geo.pose_from_vector(geo.pose_to_vector(T)) - T).max())
+    # At pitch 90 deg two different r give one pose: the parameterisation is only local.
+    a = geo.pose_from_vector([0, 0, 0, 0.3, np.pi / 2, 0.5])
+    b = geo.pose_from_vector([0, 0, 0, 0.5, np.pi / 2, 0.7])
+    lock = np.abs(a - b).max()
+    ok = worst_r < 1e-12 and worst_pose < 1e-12 and lock < 1e-12
+    detail = (
+        f"r -> pose -> r {worst_r:.1e}; pose -> r -> pose {worst_pose:.1e}; at pitch 90 deg "
+        f"(roll, yaw) = (0.3, 0.5) and (0.5, 0.7) give one pose ({lock:.1e})"
+    )
+    return CheckResult(ok, detail)
+
+
+def check_inverse() -> CheckResult:
+    rng = np.random.default_rng(9)
+    worst = 0.0
+    for T in _random_poses(rng, 500):
+        worst = max(worst, np.abs(T @ geo.inverse(T) - np.eye(4)).max(),
+                    np.abs(geo.inverse(T) @ T - np.eye(4)).max())  # fmt: skip
+    loop = build(LESSON.defaults())
+    poses = _poses(loop)
+    coords = point_coordinates(loop)
+    spread = max(np.abs(geo.transform_points(T, coords[f][None])[0] - coords["0"]).max()
+                 for f, T in poses.items())  # fmt: skip
+    ok = worst < 1e-14 and spread < 1e-12
+    return CheckResult(ok, f"x o x^-1 = I to {worst:.1e}; the lesson's four ^fP map to one ^0P "
+                           f"to {spread:.1e} m")  # fmt: skip
+
+
+CHECKS = (
+    Check("composition-7-8", "(7)-(8) equal the composed transform", check_composition),
+    Check("rpy-round-trip", "r -> pose -> r round-trips (pitch off ±90°)", check_rpy_round_trip),
+    Check("inverse-identity", "a pose composed with its inverse is the identity", check_inverse),
+)
+
+LESSON = Lesson(
+    id=ID,
+    section="II-A",
+    title="Frames, poses and their composition",
+    summary="Four frames on a real arm, one point in each of them, composition by (7)-(8), and "
+    "a pose as six numbers.",
+    equations=EQUATIONS,
+    params=PARAMS,
+    steps=STEPS,
+    build=build,
+    configure=configure,
+    checks=CHECKS,
+)
