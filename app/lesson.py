@@ -182,6 +182,8 @@ class Lesson:
     build: Callable[[Mapping[str, Any]], Any]
     configure: Callable[[Any, Mapping[str, Any]], None]
     checks: tuple[Check, ...] = field(default=())
+    # Where the browser's 3D viewer starts: ((x, y, z) of the eye, (x, y, z) looked at) [m].
+    viewpoint: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     def param(self, name: str) -> Param:
         for p in self.params:

@@ -108,6 +108,7 @@ class Plot:
     series: tuple[tuple[str, np.ndarray], ...]
     x_label: str = "t [s]"
     log_y: bool = False
+    y_range: tuple[float, float] | None = None  # fixed y limits; None: fit to the data
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """Live uPlot charts of a view's :class:`~app.view.Plot` s, made the first time each appears.
 
-A plot keeps its chart while its name and series labels stay the same; otherwise the chart is
-made again. Log-scale plots show e(t) = e(0) exp(-K t) as a straight line of slope -K.
+A plot keeps its chart while its name, series labels and scales stay the same; otherwise the
+chart is made again. Log-scale plots show e(t) = e(0) exp(-K t) as a straight line of slope -K.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ def _options(plot: Plot) -> dict:
     scales = {"x": {"time": False}}
     if plot.log_y:
         scales["y"] = {"distr": 3}
+    if plot.y_range is not None:
+        scales["y"] = {"auto": False, "range": [float(v) for v in plot.y_range]}
     series = [{"label": plot.x_label}] + [
         {"label": label, "stroke": COLORS[i % len(COLORS)], "width": 2}
         for i, (label, _) in enumerate(plot.series)
@@ -30,7 +32,7 @@ class LivePlots:
     def __init__(self, gui, container):
         self.gui = gui
         self.container = container
-        self.charts: dict[str, tuple[tuple[str, ...], object]] = {}
+        self.charts: dict[str, tuple[tuple, object]] = {}  # name -> (what it was made from, chart)
 
     def update(self, plots: list[Plot]) -> None:
         names = set()
@@ -38,15 +40,16 @@ class LivePlots:
             names.add(plot.name)
             labels = tuple(label for label, _ in plot.series)
             data = (plot.x, *(values for _, values in plot.series))
+            key = (labels, plot.y_range, plot.log_y)
             known = self.charts.get(plot.name)
-            if known is not None and known[0] == labels:
+            if known is not None and known[0] == key:
                 known[1].data = data
                 continue
             if known is not None:
                 known[1].remove()
             with self.container:
                 chart = self.gui.add_uplot(data, title=plot.name, aspect=2.0, **_options(plot))
-            self.charts[plot.name] = (labels, chart)
+            self.charts[plot.name] = (key, chart)
         for name in [n for n in self.charts if n not in names]:
             self.charts.pop(name)[1].remove()
 

@@ -76,6 +76,8 @@ class Session:
             self.lesson = lesson
             runner = LessonRunner(lesson)
             self._build_panel(lesson, runner)
+            if lesson.viewpoint is not None:
+                self.client.camera.position, self.client.camera.look_at = lesson.viewpoint
             self.runner = runner
             runner.sink = self.show
             runner.refresh()

@@ -1,0 +1,327 @@
+"""Lesson 2b-velocity: the velocity screw and the velocity of points (tutorial II-B, eqs 9-15).
+
+The student sets a screw [T; Omega] in the base frame or in the end-effector frame and plays:
+the hand moves with it (the Panda by resolved rate, or the ideal device exactly) and arrows
+show the velocity (12) of points rigidly attached to the hand. The readout shows A(P) (14)
+for a chosen point and the same screw in both frames (the screw transform).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app import geometry as geo
+from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.robot import T_EE_CAM_DEFAULT, IdealDevice, PandaArm, panda_home_T_world_ee
+from app.scene_loop import SceneLoop
+from app.view import ArrowSet, Frame, Plot, PointSet, Polyline, View
+
+ID = "2b-velocity"
+ARROW_COLOR = (220, 40, 40)
+TRAIL_SAMPLES = 400  # the chosen point's path drawn behind it
+PLOT_SAMPLES = 300
+
+# Points rigidly attached to the hand, in end-effector coordinates [m].
+RING = [(0.08 * np.cos(a), 0.08 * np.sin(a), 0.05) for a in np.linspace(0, 2 * np.pi, 7)[:-1]]
+POINTS_E = {
+    "fingertip": (0.0, 0.0, 0.105),
+    "camera": tuple(T_EE_CAM_DEFAULT[:3, 3]),
+    "hand origin": (0.0, 0.0, 0.0),
+}
+ALL_POINTS_E = np.array(list(POINTS_E.values()) + RING)
+
+SCREW = ("Tx", "Ty", "Tz", "wx", "wy", "wz")
+PARAMS = (
+    *(
+        Param(name, "float", 0.0, f"translational velocity {name[1]}", "m/s", -0.2, 0.2, 0.01,
+              group="velocity screw [T; Ω]")
+        for name in SCREW[:3]
+    ),
+    *(
+        Param(name, "float", 0.0, f"angular velocity about {name[1]}", "deg/s", -60.0, 60.0, 1.0,
+              group="velocity screw [T; Ω]")
+        for name in SCREW[3:]
+    ),
+    Param("frame", "choice", "base", "the frame the screw is expressed in: the base (rotation "
+          "about the base origin) or the end-effector (about the hand)",
+          choices=("base", "end-effector")),
+    Param("point", "choice", "fingertip", "the point whose A(P) the readout shows",
+          choices=tuple(POINTS_E)),
+    Param("arrow_scale", "float", 2.0, "drawn arrow length per unit velocity", "s", 0.1, 5.0,
+          0.1),
+    Param("robot", "choice", "panda", "what moves the hand: the Panda (resolved rate, with "
+          "joint limits) or the ideal device (exact rigid motion)", choices=("panda", "ideal"),
+          live=False),
+)  # fmt: skip
+
+EQUATIONS = (
+    Equation("9-11", r"\dot x = z\omega_y - y\omega_z + T_x,\quad \dot y = x\omega_z - z\omega_x"
+             r" + T_y,\quad \dot z = y\omega_x - x\omega_y + T_z", "a point on the moving body"),
+    Equation("12", r"\dot P = \Omega \times P + T", "the same, as vectors"),
+    Equation("13", r"\dot P = -sk(P)\,\Omega + T, \quad sk(P) = \begin{bmatrix} 0 & -z & y \\ "
+             r"z & 0 & -x \\ -y & x & 0 \end{bmatrix}", "the cross product as a matrix"),
+    Equation("14", r"\dot P = A(P)\,\dot r, \quad A(P) = \begin{bmatrix} I_3 & -sk(P) "
+             r"\end{bmatrix}, \quad \dot r = \begin{bmatrix} T \\ \Omega \end{bmatrix}",
+             "the velocity screw acting on a point"),
+    Equation("15", r"\dot P = A(x_e({}^{e}P))\,\dot r", "a point given in end-effector "
+             "coordinates"),
+    Equation("II-B", r"\dot r = \begin{bmatrix} R_e\,{}^{e}T - R_e\,{}^{e}\Omega \times t_e \\ "
+             r"R_e\,{}^{e}\Omega \end{bmatrix}", "an end-effector screw in base coordinates"),
+)  # fmt: skip
+
+
+# --- the motion ------------------------------------------------------------------------------
+def screw_from(params) -> np.ndarray:
+    """The screw of the sliders [m/s, rad/s], in the frame ``params['frame']``."""
+    v = np.array([params[n] for n in SCREW], dtype=float)
+    v[3:] = np.radians(v[3:])
+    return v
+
+
+def base_screw(params, T_world_ee: np.ndarray) -> np.ndarray:
+    """The sliders' screw in base coordinates (rotation about the base origin)."""
+    screw = screw_from(params)
+    return screw if params["frame"] == "base" else geo.screw_transform(T_world_ee, screw)
+
+
+def point_velocities(screw_base: np.ndarray, P_world: np.ndarray) -> np.ndarray:
+    """(12): the velocity [m/s] of points (N,3) [m] moving with the base-frame screw."""
+    return np.cross(screw_base[3:], P_world) + screw_base[:3]
+
+
+def _advance(loop: SceneLoop, dt: float) -> None:
+    """Hold the screw for ``dt``: re-expressed in the hand's frame at every sub-step.
+
+    (Applying the base-frame screw as ``T^-1 exp(xi dt) T`` with the current T instead would
+    triple T's rounding error at every step: R R^T = I + d becomes I + 3d.)
+    """
+    device = loop.state["device"]
+    limited = False
+    n = 1 if isinstance(device, IdealDevice) else max(1, int(round(dt / device.joint_period)))
+    for _ in range(n):  # the ideal device's exp is exact over dt: the base screw is constant
+        T = device.T_world_ee()
+        xi_e = geo.screw_transform(geo.inverse(T), base_screw(loop.params, T))
+        limited |= device.apply(xi_e, np.eye(4), dt / n).limited
+    loop.state["limited"] = limited
+    P = geo.transform_points(device.T_world_ee(), np.array([POINTS_E[loop.params["point"]]]))[0]
+    v = point_velocities(base_screw(loop.params, device.T_world_ee()), P[None])[0]
+    loop.record(P_x=P[0], P_y=P[1], P_z=P[2], speed_predicted=np.linalg.norm(v))
+
+
+# --- the view --------------------------------------------------------------------------------
+def _matrix(M: np.ndarray) -> str:
+    """A markdown table of the numbers of ``M`` (no header text)."""
+    header = "|" + " |" * M.shape[1] + "\n|" + "---|" * M.shape[1]
+    rows = ["| " + " | ".join(f"{x:+.3f}" for x in row) + " |" for row in M]
+    return "\n".join([header, *rows])
+
+
+def _draw(loop: SceneLoop) -> View:
+    device = loop.state["device"]
+    T = device.T_world_ee()
+    P_world = geo.transform_points(T, ALL_POINTS_E)
+    xi = base_screw(loop.params, T)
+    v = point_velocities(xi, P_world)
+    chosen = list(POINTS_E).index(loop.params["point"])
+    A = geo.A_of_point(P_world[chosen])
+    xi_e = geo.screw_transform(geo.inverse(T), xi)
+    path = np.array([[r["P_x"], r["P_y"], r["P_z"]] for r in loop.rows[-TRAIL_SAMPLES:]])
+    lines = [Polyline("path of the chosen point", path, (200, 30, 200))] if len(path) > 1 else []
+    speeds = [r["speed_predicted"] for r in loop.rows[-PLOT_SAMPLES:]]
+    measured = _measured_speeds(loop.rows[-PLOT_SAMPLES - 1 :], loop.settings.period)
+    t = np.array([r["t"] for r in loop.rows[-PLOT_SAMPLES:]])
+    fmt = lambda x: " ".join(f"{c:+.3f}" for c in x)  # noqa: E731
+    readout = (
+        f"**A(P)** of the {loop.params['point']}, P = [{fmt(P_world[chosen])}] m in the base "
+        f"(14):\n\n{_matrix(A)}\n\n"
+        f"Ṗ = A(P) ṙ = [{fmt(A @ xi)}] m/s\n\n"
+        f"**the screw in the base**: T = [{fmt(xi[:3])}] m/s, Ω = [{fmt(np.degrees(xi[3:]))}] "
+        f"deg/s\n\n**in the end-effector**: T = [{fmt(xi_e[:3])}] m/s, Ω = "
+        f"[{fmt(np.degrees(xi_e[3:]))}] deg/s"
+    )
+    state = " · joint limit reached" if loop.state.get("limited") else ""
+    return View(
+        frames=[Frame("base", np.eye(4), 0.2, "0"), Frame("hand", T, 0.1, "e")],
+        points=[PointSet("points on the hand", P_world, (20, 20, 20), 0.015)],
+        arrows=[ArrowSet("point velocities", P_world, v, ARROW_COLOR, loop.params["arrow_scale"])],
+        lines=lines,
+        arm_q=device.q.copy() if device.q.size else None,
+        plots=[Plot(f"speed of the {loop.params['point']} [m/s]", t,
+                    (("|A(P) ṙ| (14)", np.array(speeds)), ("|ΔP| / T", measured)),
+                    y_range=(0.0, _speed_axis(speeds, measured)))],
+        readout=readout,
+        metric=f"|Ṗ| of the {loop.params['point']} = {np.linalg.norm(v[chosen]):.3f} m/s{state}",
+    )  # fmt: skip
+
+
+def _speed_axis(*series) -> float:
+    """A y limit [m/s] above every value, rounded up to a round number (constant speeds are
+    common here, and an axis fitted to a constant has no height)."""
+    top = max([0.01, *(float(np.nanmax(s)) for s in series if np.any(np.isfinite(s)))])
+    step = 10.0 ** np.floor(np.log10(top))
+    return float(np.ceil(1.2 * top / step) * step)
+
+
+def _measured_speeds(rows, period: float) -> np.ndarray:
+    """|P[k] - P[k-1]| / T along the recorded path (nan for the first sample)."""
+    P = np.array([[r["P_x"], r["P_y"], r["P_z"]] for r in rows]).reshape(-1, 3)
+    if len(P) < 2:
+        return np.full(len(P), np.nan)
+    speeds = np.linalg.norm(np.diff(P, axis=0), axis=1) / period
+    return speeds if len(rows) > PLOT_SAMPLES else np.concatenate([[np.nan], speeds])
+
+
+def build(params) -> SceneLoop:
+    device = PandaArm() if params["robot"] == "panda" else IdealDevice(panda_home_T_world_ee())
+    loop = SceneLoop(params, _draw, _advance, run_steps=50)
+    loop.state["device"] = device
+    return loop
+
+
+def configure(loop: SceneLoop, params) -> None:
+    loop.params.update(params)
+
+
+# --- guided steps ----------------------------------------------------------------------------
+def _only(p, *names) -> bool:
+    """The screw's non-zero components are exactly ``names``."""
+    return {n for n in SCREW if p[n] != 0} == set(names)
+
+
+STEPS = (
+    Step(
+        "A pure translation",
+        "A velocity screw has a translation T [m/s] and a rotation Ω [rad/s]. With Ω = 0 "
+        "every point of the hand moves alike: all arrows are the same.",
+        "Set Tz = 0.05 (m/s) and press Play: the hand rises and every arrow points up, "
+        "equally long.",
+        lambda loop, p: _only(p, "Tz") and loop.k > 5,
+    ),
+    Step(
+        "A rotation about the base origin, (9)-(12)",
+        "In base coordinates the rotation acts about the base origin: Ṗ = Ω × P + T. A point "
+        "far from the rotation axis moves faster; one on it does not move.",
+        "Reset, set Tz back to 0 and wz = 20 (deg/s), frame = base, and play: the hand circles "
+        "the base's z axis; the arrows are tangent to the circle and grow with the radius.",
+        lambda loop, p: _only(p, "wz") and p["frame"] == "base" and loop.k > 5,
+    ),
+    Step(
+        "The matrix A(P), (13)-(14)",
+        "The cross product is a matrix: Ω × P = −sk(P) Ω. So Ṗ = A(P) ṙ with "
+        "A(P) = [I | −sk(P)], a 3×6 matrix that depends only on where the point is. The "
+        "readout shows it for the chosen point and multiplies it by the screw.",
+        "Set point = camera and compare its A(P) with the fingertip's: the left half is the "
+        "same identity, the right half is the point's own skew matrix.",
+        lambda loop, p: p["point"] != "fingertip",
+    ),
+    Step(
+        "The same screw in another frame",
+        "A screw is always *in a frame*. In end-effector coordinates, a rotation about z spins "
+        "the hand about its own axis. Expressed in the base, that motion is a rotation plus a "
+        "translation: T = R ᵉT − R ᵉΩ × t (the screw transform of II-B).",
+        "Set frame = end-effector with only wz = 20: the hand spins in place, and the readout "
+        "shows a base-frame T that is not zero.",
+        lambda loop, p: p["frame"] == "end-effector" and _only(p, "wz"),
+    ),
+    Step(
+        "Predicted against measured",
+        "The Plots tab compares the chosen point's speed predicted by (14) with the distance it "
+        "actually moved per sample, divided by T. On the ideal device they agree to the "
+        "curvature of the path; the Panda adds what its joint loop and limits do.",
+        "Set robot = ideal, a screw with both T and Ω, and watch the two curves lie on top of "
+        "each other.",
+        lambda loop, p: p["robot"] == "ideal" and loop.k > 10,
+    ),
+)
+
+
+# --- checks --------------------------------------------------------------------------------
+def _random_screws(rng, n):
+    return [
+        np.concatenate([rng.uniform(-0.3, 0.3, 3), rng.uniform(-1.0, 1.0, 3)]) for _ in range(n)
+    ]
+
+
+def check_point_velocity() -> CheckResult:
+    """(9)-(14) against a central difference of the exact motion exp(xi t) applied to P."""
+    rng = np.random.default_rng(11)
+    h = 1e-5  # [s]
+    worst = 0.0
+    for xi in _random_screws(rng, 200):
+        P = rng.uniform(-1.0, 1.0, 3)
+        moved = [geo.transform_points(geo.exp_screw(xi, s), P[None])[0] for s in (h, -h)]
+        fd = (moved[0] - moved[1]) / (2 * h)
+        (x, y, z), (Tx, Ty, Tz), (wx, wy, wz) = P, xi[:3], xi[3:]
+        eq9_11 = np.array([z * wy - y * wz + Tx, x * wz - z * wx + Ty, y * wx - x * wy + Tz])
+        eq12 = np.cross(xi[3:], P) + xi[:3]
+        eq13 = -geo.skew(P) @ xi[3:] + xi[:3]
+        eq14 = geo.A_of_point(P) @ xi
+        worst = max(worst, *(np.abs(e - fd).max() for e in (eq9_11, eq12, eq13, eq14)))
+    return CheckResult(worst < 1e-8, f"200 screws: (9)-(14) vs central difference {worst:.1e} m/s")
+
+
+def check_screw_transform() -> CheckResult:
+    """The base-frame screw of II-B against the finite difference of the composed motion."""
+    rng = np.random.default_rng(12)
+    h = 1e-5
+    worst_screw = worst_point = 0.0
+    for xi_e in _random_screws(rng, 200):
+        T = geo.make_pose(geo.angle_axis_to_rotation(rng.normal(size=3)), rng.uniform(-1, 1, 3))
+        R, t = T[:3, :3], T[:3, 3]
+        formula = np.concatenate([R @ xi_e[:3] - np.cross(R @ xi_e[3:], t), R @ xi_e[3:]])
+        # The hand moves as T(s) = T exp(xi_e s); its base-frame screw is log(T(s) T^-1) / s.
+        moved = [T @ geo.exp_screw(xi_e, s) @ geo.inverse(T) for s in (h, -h)]
+        fd = (geo.log_pose(moved[0]) - geo.log_pose(moved[1])) / (2 * h)
+        worst_screw = max(worst_screw, np.abs(formula - fd).max(),
+                          np.abs(geo.screw_transform(T, xi_e) - fd).max())  # fmt: skip
+        P_e = rng.uniform(-0.2, 0.2, 3)  # (15): a point given in end-effector coordinates
+        P = [geo.transform_points(T @ geo.exp_screw(xi_e, s), P_e[None])[0] for s in (h, -h)]
+        eq15 = geo.A_of_point(geo.transform_points(T, P_e[None])[0]) @ formula
+        worst_point = max(worst_point, np.abs(eq15 - (P[0] - P[1]) / (2 * h)).max())
+    ok = worst_screw < 1e-8 and worst_point < 1e-8
+    return CheckResult(ok, f"200 poses and screws: screw {worst_screw:.1e}, point (15) "
+                           f"{worst_point:.1e}")  # fmt: skip
+
+
+def check_lesson_arrows() -> CheckResult:
+    """On the ideal device, the drawn arrows are the points' velocities: the chord over one
+    sample equals arrow * T to second order (and the screw in the end-effector frame too)."""
+    worst = 0.0
+    for frame in ("base", "end-effector"):
+        params = LESSON.resolve({"robot": "ideal", "frame": frame, "Tx": 0.05, "wz": 20.0,
+                                 "wx": -10.0})  # fmt: skip
+        loop = build(params)
+        loop.params["arrow_scale"] = 1.0
+        before = loop.view().arrows[0]
+        loop.step()
+        after_points = loop.view().points[0].points_world
+        chord = (after_points - before.starts_world) / loop.settings.period
+        rel = np.abs(chord - before.vectors_world).max() / np.abs(before.vectors_world).max()
+        worst = max(worst, rel)
+    # |chord/T - v| / |v| is of order |Omega| T / 2 = 0.39 rad/s * 0.04 s / 2 = 0.008
+    return CheckResult(worst < 0.02, f"chord / T vs arrows over one 40 ms sample: {worst:.2%}")
+
+
+CHECKS = (
+    Check("point-velocity-12-14", "(9)-(14) match a finite difference of the moved point",
+          check_point_velocity),
+    Check("screw-transform", "the screw transform matches the finite difference of the "
+          "composed motion", check_screw_transform),
+    Check("arrows-are-velocities", "the lesson's arrows are the velocities of its points",
+          check_lesson_arrows),
+)  # fmt: skip
+
+LESSON = Lesson(
+    id=ID,
+    section="II-B",
+    title="The velocity of a rigid object",
+    summary="A velocity screw moves the hand; arrows show the velocity of its points, A(P) "
+    "turns the screw into a point's velocity, and the screw changes with the frame.",
+    equations=EQUATIONS,
+    params=PARAMS,
+    steps=STEPS,
+    build=build,
+    configure=configure,
+    checks=CHECKS,
+    viewpoint=((1.1, -1.1, 1.3), (0.3, 0.0, 0.75)),
+)

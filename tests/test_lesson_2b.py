@@ -1,0 +1,56 @@
+"""Lesson 2b-velocity: each guided step can be done, and what it shows is the physics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lessons.s2b_velocity import LESSON
+
+TRY_THIS = [  # what each step asks, then how many samples to play
+    ({"Tz": 0.05}, 10),
+    ({"wz": 20.0, "frame": "base"}, 10),
+    ({"point": "camera"}, 0),
+    ({"frame": "end-effector", "wz": 20.0}, 0),
+    ({"robot": "ideal", "Tx": 0.05, "wy": 10.0}, 15),
+]
+
+
+@pytest.mark.parametrize("index", range(len(LESSON.steps)))
+def test_each_step_is_done_by_its_try_this(index) -> None:
+    step = LESSON.steps[index]
+    defaults = LESSON.defaults()
+    assert not step.done(LESSON.build(defaults), defaults)
+    change, samples = TRY_THIS[index]
+    params = LESSON.resolve({**defaults, **change})
+    loop = LESSON.build(params)
+    for _ in range(samples):
+        loop.step()
+    assert step.done(loop, params)
+
+
+def test_pure_translation_moves_every_point_alike() -> None:
+    view = LESSON.build(LESSON.resolve({"Tz": 0.05})).view()
+    np.testing.assert_allclose(view.arrows[0].vectors_world, [[0, 0, 0.05]] * 9, atol=1e-15)
+
+
+def test_rotation_about_the_base_z_axis_keeps_the_radius_and_is_tangent() -> None:
+    loop = LESSON.build(LESSON.resolve({"robot": "ideal", "wz": 30.0}))
+    radius0 = np.hypot(*loop.view().points[0].points_world[:, :2].T)
+    for _ in range(25):
+        loop.step()
+    view = loop.view()
+    P, v = view.points[0].points_world, view.arrows[0].vectors_world
+    np.testing.assert_allclose(np.hypot(*P[:, :2].T), radius0, rtol=1e-12)
+    np.testing.assert_allclose(np.sum(P[:, :2] * v[:, :2], axis=1), 0.0, atol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), np.radians(30) * radius0, rtol=1e-12)
+
+
+def test_the_panda_follows_the_screw_until_its_limits() -> None:
+    """The Panda realises the base-frame screw closely while far from its limits."""
+    loop = LESSON.build(LESSON.resolve({"Tx": 0.05}))
+    start = loop.view().points[0].points_world[0]
+    for _ in range(10):
+        loop.step()
+    moved = loop.view().points[0].points_world[0] - start
+    np.testing.assert_allclose(moved, [0.05 * 0.4, 0.0, 0.0], atol=2e-4)
