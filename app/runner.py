@@ -212,7 +212,8 @@ class LessonRunner:
                 with self.lock:
                     self.loop.step()
             stopped_now = ticks > 0 and self.loop.stopped
-            if ticks and (now - last_step_check >= STEP_CHECK_PERIOD or stopped_now):
+            due = ticks and (now - last_step_check >= STEP_CHECK_PERIOD or stopped_now)
+            if due or changed:  # a change can do what a step asks, even while paused
                 changed |= self._check_step()
                 last_step_check = now
             if changed or stopped_now or (ticks and now - last_publish >= 1.0 / self.max_fps):

@@ -101,11 +101,14 @@ class ImagePanel:
 
 @dataclass
 class Plot:
-    """A live plot: one x and named series (label, values), all the same length."""
+    """A live plot: one x and named series, all the same length.
+
+    Each series is ``(label, values)`` or ``(label, values, color)`` with an RGB colour.
+    """
 
     name: str
     x: np.ndarray
-    series: tuple[tuple[str, np.ndarray], ...]
+    series: tuple[tuple, ...]
     x_label: str = "t [s]"
     log_y: bool = False
     y_range: tuple[float, float] | None = None  # fixed y limits; None: fit to the data

@@ -55,14 +55,20 @@ def course():
 
 
 @pytest.fixture(scope="module")
-def page(course, tmp_path_factory):
+def playwright():
+    """One Playwright per module: its sync API cannot be started twice in one thread."""
     with sync_playwright() as p:
-        context = launch(p, tmp_path_factory.mktemp("chromium-profile"), accept_downloads=True)
-        page = context.pages[0] if context.pages else context.new_page()
-        page.set_default_timeout(TIMEOUT_MS)
-        page.goto(course.url)
-        yield page
-        context.close()
+        yield p
+
+
+@pytest.fixture(scope="module")
+def page(playwright, course, tmp_path_factory):
+    context = launch(playwright, tmp_path_factory.mktemp("chromium-profile"), accept_downloads=True)
+    page = context.pages[0] if context.pages else context.new_page()
+    page.set_default_timeout(TIMEOUT_MS)
+    page.goto(course.url)
+    yield page
+    context.close()
 
 
 def session_of(course):
@@ -123,3 +129,35 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     assert not runner.alive and session.runner.alive
     page.screenshot(path=str(tmp_path / "switched.png"))
     print(f"screenshots in {tmp_path}")
+
+
+def test_every_lesson_opens_in_the_browser(playwright, tmp_path_factory) -> None:
+    """The real catalogue: each lesson is picked, shows its title and first step, and draws."""
+    from app.lesson import all_lessons
+
+    lessons = all_lessons()
+    course = Course(port=0, lessons=lessons)
+    shots = tmp_path_factory.mktemp("lessons")
+    context = launch(playwright, tmp_path_factory.mktemp("chromium-profile-lessons"))
+    try:
+        page = context.pages[0] if context.pages else context.new_page()
+        page.set_default_timeout(TIMEOUT_MS)
+        page.goto(course.url)
+        page.get_by_text("Step 1 of", exact=False).wait_for()
+        session = session_of(course)
+        picker = page.get_by_text("Lesson", exact=True).locator("xpath=ancestor::div[.//input][1]")
+        for lesson in lessons.values():
+            if session.lesson.id != lesson.id:
+                picker.locator("input").first.click()
+                page.get_by_role("option", name=lesson_label(lesson)).click()
+            poll(lambda lid=lesson.id: session.lesson.id == lid, lesson.id, page=page)
+            expect(page.get_by_text(lesson.title, exact=False).first).to_be_visible()
+            first_step = page.get_by_text(f"Step 1 of {len(lesson.steps)}", exact=False)
+            expect(first_step).to_be_visible()
+            poll(lambda: session.views_shown > 0, f"a view of {lesson.id}", page=page)
+            page.wait_for_timeout(1500)  # let software WebGL draw the new scene
+            page.screenshot(path=str(shots / f"{lesson.id}.png"))
+    finally:
+        context.close()
+        course.stop()
+    print(f"lesson screenshots in {shots}")

@@ -240,3 +240,17 @@ def test_the_trace_downloads_as_csv_while_running(runner) -> None:
     text = r.trace_csv()
     header, *rows = [line for line in text.strip().splitlines() if not line.startswith("#")]
     assert header.split(",")[0] == "t" and len(rows) >= 5
+
+
+def test_a_change_ticks_the_current_step_without_playing() -> None:
+    """A scene lesson has no time: moving what a step asks is enough (2a, step 1: move q1)."""
+    sink = Sink()
+    r = LessonRunner(get_lesson("2a-transforms"), sink=sink)
+    try:
+        wait_for(lambda: sink.snaps, what="the first snapshot")
+        assert not sink.last.steps_done[0]
+        r.set_param("q1", 30.0)
+        wait_for(lambda: sink.last.steps_done[0], what="step 1 to tick")
+        assert not r.playing and r.loop.k == 0
+    finally:
+        r.close()

@@ -19,10 +19,10 @@ def _options(plot: Plot) -> dict:
         scales["y"] = {"distr": 3}
     if plot.y_range is not None:
         scales["y"] = {"auto": False, "range": [float(v) for v in plot.y_range]}
-    series = [{"label": plot.x_label}] + [
-        {"label": label, "stroke": COLORS[i % len(COLORS)], "width": 2}
-        for i, (label, _) in enumerate(plot.series)
-    ]
+    series = [{"label": plot.x_label}]
+    for i, (label, _, *color) in enumerate(plot.series):
+        stroke = "#" + bytes(int(c) for c in color[0]).hex() if color else COLORS[i % len(COLORS)]
+        series.append({"label": label, "stroke": stroke, "width": 2})
     return {"series": tuple(series), "scales": scales}
 
 
@@ -38,8 +38,8 @@ class LivePlots:
         names = set()
         for plot in plots:
             names.add(plot.name)
-            labels = tuple(label for label, _ in plot.series)
-            data = (plot.x, *(values for _, values in plot.series))
+            labels = tuple((label, *color) for label, _, *color in plot.series)
+            data = (plot.x, *(values for _, values, *_ in plot.series))
             key = (labels, plot.y_range, plot.log_y)
             known = self.charts.get(plot.name)
             if known is not None and known[0] == key:

@@ -19,7 +19,7 @@ from app.runner import SPEEDS, LessonRunner, Snapshot
 from app.ui.arm3d import panda_visual
 from app.ui.guide import GuidePanel
 from app.ui.plots import LivePlots
-from app.ui.scene3d import SceneView
+from app.ui.scene3d import VIEWPOINT, SceneView
 from app.ui.text import equation_markdown, escape
 from app.ui.widgets import add_param_input, to_widget_value
 
@@ -46,6 +46,7 @@ class Session:
         self.runner: LessonRunner | None = None
         self.lesson: Lesson | None = None
         self.frames_sent = 0  # camera images sent to the panel, for benchmarks
+        self.views_shown = 0  # views of the current lesson drawn (tests poll it)
         self._switch = threading.Lock()  # one lesson change at a time
         self._quiet = threading.local()  # set while the session itself writes an input
         self._handles: list[Any] = []
@@ -73,12 +74,13 @@ class Session:
                 return
             self._drop_lesson()
             lesson = self.lessons[lesson_id]
-            self.lesson = lesson
             runner = LessonRunner(lesson)
+            self.views_shown = 0
             self._build_panel(lesson, runner)
-            if lesson.viewpoint is not None:
-                self.client.camera.position, self.client.camera.look_at = lesson.viewpoint
+            eye, target = lesson.viewpoint or (VIEWPOINT["position"], VIEWPOINT["look_at"])
+            self.client.camera.position, self.client.camera.look_at = eye, target
             self.runner = runner
+            self.lesson = lesson  # last: whoever sees the new lesson also sees its runner
             runner.sink = self.show
             runner.refresh()
             label = lesson_label(lesson)
@@ -212,6 +214,7 @@ class Session:
             return
         now = time.monotonic()
         view = snap.view
+        self.views_shown += 1
         for panel in view.images:
             handle = self._images.get(panel.name)
             if handle is None:  # a panel the first view did not have: at the end of the list
