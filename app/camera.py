@@ -10,25 +10,34 @@ the edges (rendering, measurement, display)::
 A *true* camera makes the images; an *estimated* camera is what the controller believes.
 Calibration errors are the difference between the two (:meth:`Intrinsics.with_errors`).
 
-Projection models are peers behind one interface, :class:`ProjectionModel`: today
-perspective (16); scaled orthographic (17) and affine (18) slot in beside it.
+Projection models are peers behind one interface, :class:`ProjectionModel`: perspective (16),
+scaled orthographic (17) and affine (18). The two linear models approximate (16): the scaled
+orthographic one with the scale ``s = lambda / z_ref`` of a reference depth (this course takes
+the depth of the object's centroid), the affine one either as the first-order Taylor expansion
+of (16) at a point (:func:`perspective_linearization`) or fitted to point correspondences by
+linear least squares (:func:`fit_affine`, the tutorial's "linear regression").
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 
 __all__ = [
+    "AffineFit",
+    "AffineProjection",
     "Camera",
     "Intrinsics",
     "PERSPECTIVE",
     "PerspectiveProjection",
     "Projection",
     "ProjectionModel",
+    "ScaledOrthographicProjection",
+    "fit_affine",
+    "perspective_linearization",
 ]
 
 MIN_DEPTH_M = 1e-6  # a point closer to the image plane's parallel through the centre is "behind"
@@ -162,6 +171,147 @@ class PerspectiveProjection:
 
 
 PERSPECTIVE = PerspectiveProjection()
+
+
+@dataclass(frozen=True)
+class ScaledOrthographicProjection:
+    """Scaled orthographic projection, eq (17): ``(u, v) = s (x, y)`` with ``s = lambda / z_ref``.
+
+    The tutorial's "fixed scale factor" ``s`` is the perspective scale at one reference depth
+    ``z_ref`` [m]: every point is first moved along the optical axis onto the plane
+    ``z = z_ref``, then projected by (16). Points at ``z = z_ref`` project exactly as in
+    perspective. This course takes ``z_ref`` = the depth of the object's centroid, the mean
+    ``z`` of its points (:meth:`about_centroid`).
+    """
+
+    reference_depth_m: float  # z_ref [m]
+    name: ClassVar[str] = "scaled-orthographic"
+
+    def __post_init__(self) -> None:
+        z = self.reference_depth_m
+        if not (np.isfinite(z) and z > MIN_DEPTH_M):
+            raise ValueError(f"the reference depth must be a positive distance, got {z} m")
+
+    @classmethod
+    def about_centroid(cls, P_cam: np.ndarray) -> ScaledOrthographicProjection:
+        """The model whose reference depth is that of the centroid of ``P_cam`` (N,3) [m]."""
+        P_cam = np.asarray(P_cam, dtype=float).reshape(-1, 3)
+        return cls(float(P_cam[:, 2].mean()))
+
+    def scale(self, focal_m: float) -> float:
+        """``s = lambda / z_ref`` [image-plane m per m]."""
+        return focal_m / self.reference_depth_m
+
+    def project_uv(self, P_cam: np.ndarray, focal_m: float) -> np.ndarray:
+        return self.scale(focal_m) * P_cam[:, :2]
+
+    def as_affine(self, focal_m: float) -> AffineProjection:
+        """The same map as (18): ``A = s [I_2 | 0]``, ``c = 0`` (a special case of affine)."""
+        s = self.scale(focal_m)
+        return AffineProjection(np.array([[s, 0.0, 0.0], [0.0, s, 0.0]]), np.zeros(2))
+
+
+@dataclass(frozen=True, eq=False)
+class AffineProjection:
+    """Affine projection, eq (18): ``(u, v) = A P + c``.
+
+    ``A`` (2x3) [image-plane m per m] and ``c`` (2,) [m] carry the whole camera, focal length
+    included: the ``focal_m`` that :meth:`project_uv` receives is not used.
+    """
+
+    A: np.ndarray
+    c: np.ndarray
+    name: ClassVar[str] = "affine"
+
+    def __post_init__(self) -> None:
+        A = np.array(self.A, dtype=float)
+        c = np.array(self.c, dtype=float).reshape(-1)
+        if A.shape != (2, 3) or c.shape != (2,):
+            raise ValueError(f"an affine camera has A 2x3 and c 2x1, got {A.shape} and {c.shape}")
+        if not (np.isfinite(A).all() and np.isfinite(c).all()):
+            raise ValueError("an affine camera needs finite A and c")
+        A.flags.writeable = False
+        c.flags.writeable = False
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "c", c)
+
+    def project_uv(self, P_cam: np.ndarray, focal_m: float = 0.0) -> np.ndarray:
+        return P_cam @ self.A.T + self.c
+
+
+def perspective_linearization(P0_cam, focal_m: float) -> AffineProjection:
+    """The first-order Taylor expansion of perspective (16) at ``P0 = (x0, y0, z0)``, as (18).
+
+    ``A = d pi / d P = lambda / z0 [[1, 0, -x0 / z0], [0, 1, -y0 / z0]]`` and
+    ``c = pi(P0) - A P0 = pi(P0)`` (``A P0 = 0``: (16) is constant along the ray through P0).
+    It is the only affine map whose error vanishes faster than ``|P - P0|`` near ``P0``.
+    """
+    x0, y0, z0 = (float(v) for v in np.asarray(P0_cam, dtype=float).reshape(3))
+    if not z0 > MIN_DEPTH_M:
+        raise ValueError(f"perspective has no expansion at a point behind the camera (z = {z0} m)")
+    k = focal_m / z0
+    A = k * np.array([[1.0, 0.0, -x0 / z0], [0.0, 1.0, -y0 / z0]])
+    uv0 = k * np.array([x0, y0])
+    return AffineProjection(A, uv0 - A @ np.array([x0, y0, z0]))
+
+
+@dataclass(frozen=True, eq=False)
+class AffineFit:
+    """An affine camera (18) fitted to correspondences, and how well it fits them."""
+
+    model: AffineProjection
+    residuals_m: np.ndarray  # (N,2) measured uv - A P - c [m]
+    rank: int  # rank of the design matrix [P 1]: 4 means A and c are unique
+
+    @property
+    def unique(self) -> bool:
+        """Four or more points not on one plane: the fit has a single solution."""
+        return self.rank == 4
+
+    @property
+    def rms_m(self) -> float:
+        """Root mean square of the residual distances [m]."""
+        return float(np.sqrt(np.mean(np.sum(self.residuals_m**2, axis=1))))
+
+    @property
+    def max_m(self) -> float:
+        """Largest residual distance [m]."""
+        return float(np.sqrt(np.sum(self.residuals_m**2, axis=1)).max())
+
+
+def fit_affine(P_cam, uv, weights=None) -> AffineFit:
+    """Fit eq (18) to correspondences by linear least squares (Section II-C's regression).
+
+    ``P_cam`` (N,3) [m] are points in the camera frame and ``uv`` (N,2) [m] their measured
+    image-plane coordinates; ``A`` and ``c`` minimise ``sum_i w_i |A P_i + c - uv_i|^2``
+    (``weights`` w_i >= 0, default 1). The problem is solved on coordinates centred on the
+    (weighted) centroid and scaled to unit spread, so a small cloud far from the camera stays
+    well conditioned. Points on one plane (rank 3) or fewer leave A partly free: the
+    minimum-norm solution is returned, exact on their span, and ``rank`` says so.
+    """
+    P = np.asarray(P_cam, dtype=float)
+    q = np.asarray(uv, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or q.shape != (len(P), 2) or len(P) == 0:
+        raise ValueError(
+            f"fit_affine needs N 3D points (N,3) and their N image points (N,2), "
+            f"got {P.shape} and {q.shape}"
+        )
+    if not (np.isfinite(P).all() and np.isfinite(q).all()):
+        raise ValueError("fit_affine: the correspondences must be finite numbers")
+    w = np.ones(len(P)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+    if w.shape != (len(P),) or not np.isfinite(w).all() or (w < 0).any() or not w.sum() > 0:
+        raise ValueError("fit_affine: weights must be N finite numbers >= 0, not all zero")
+    P_mean = w @ P / w.sum()
+    q_mean = w @ q / w.sum()
+    X = P - P_mean
+    spread = float(np.sqrt(w @ np.sum(X**2, axis=1) / w.sum())) or 1.0  # [m]
+    root = np.sqrt(w)[:, None]
+    Xs = root * X / spread
+    solution, _, rank, _ = np.linalg.lstsq(Xs, root * (q - q_mean), rcond=None)
+    A = solution.T / spread
+    c = q_mean - A @ P_mean
+    model = AffineProjection(A, c)
+    return AffineFit(model, q - model.project_uv(P), int(rank) + 1)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,182 @@
+"""Lesson 2c-projection beyond its checks: the view, live changes, degenerate settings, steps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from app import geometry as geo
+from app.camera import PERSPECTIVE, fit_affine
+from app.lesson import ParamError, get_lesson
+from lessons import s2c_projection as s2c
+
+LESSON = get_lesson("2c-projection")
+
+
+def test_parameters_are_declared_and_live() -> None:
+    names = {p.name for p in LESSON.params}
+    assert {"distance_m", "depth_m", "fit_at", "patch_m", "data", "overlay"} <= names
+    assert all(p.live for p in LESSON.params), "a static scene: every change acts at once"
+
+
+def test_default_view_shows_three_images_the_scene_and_two_plots() -> None:
+    loop = LESSON.build(LESSON.defaults())
+    assert loop.step()
+    view = loop.view()
+    assert [p.name for p in view.images] == ["perspective", "scaled orthographic", "affine"]
+    for panel in view.images:
+        assert panel.image_rgb.shape == (480, 640, 3) and panel.image_rgb.dtype == np.uint8
+    assert len(view.cameras) == 1 and view.cameras[0].image_rgb is view.images[0].image_rgb
+    assert len(view.plots) == 2
+    for plot in view.plots:
+        assert np.all(np.diff(plot.x) > 0)
+        assert all(len(values) == len(plot.x) for _, values in plot.series)
+    assert "scaled orthographic (17)" in view.readout and "fitted [A | c]" in view.readout
+    assert "px" in view.metric
+
+
+def test_box_sits_in_front_of_the_camera_in_3d() -> None:
+    view = LESSON.build(LESSON.defaults()).view()
+    cam = view.cameras[0].T_world_cam
+    edges = [line for line in view.lines if line.name.startswith("box edge")]
+    assert len(edges) == 12
+    corners_w = np.vstack([line.points_world for line in edges])
+    corners_cam = geo.transform_points(geo.inverse(cam), corners_w)
+    z = corners_cam[:, 2]
+    assert_allclose([z.min(), z.max()], [0.8, 1.2], atol=1e-12)  # distance 1 m, depth 0.4 m
+
+
+def test_numbers_agree_with_the_equations_written_out() -> None:
+    """The lesson's errors are (16) vs (17) per corner, and its fit is fit_affine on the cube."""
+    params = LESSON.defaults()
+    a = s2c.Analysis(params)
+    P = s2c.box_corners(params)
+    lam, pixel = s2c.INTRINSICS.focal_m, s2c.INTRINSICS.pixel_size_m[0]
+    uv16 = lam * P[:, :2] / P[:, 2:3]
+    uv17 = lam / params["distance_m"] * P[:, :2]
+    expected = np.linalg.norm(uv16 - uv17, axis=1) / pixel
+    m = LESSON.run().metrics()
+    assert m["ortho_rms_px"] == pytest.approx(np.sqrt(np.mean(expected**2)), rel=1e-12)
+    assert m["ortho_max_px"] == pytest.approx(expected.max(), rel=1e-12)
+    Q = s2c.calibration_points(params)
+    assert len(Q) == 27
+    assert_allclose(Q.mean(axis=0), s2c.fit_point(params), atol=1e-15)
+    fit = fit_affine(Q, PERSPECTIVE.project_uv(Q, lam))
+    assert_allclose(a.fit.model.A, fit.model.A, rtol=1e-13)
+    uv18 = P @ fit.model.A.T + fit.model.c
+    affine = np.linalg.norm(uv18 - uv16, axis=1) / pixel
+    assert m["affine_rms_px"] == pytest.approx(np.sqrt(np.mean(affine**2)), rel=1e-12)
+
+
+def test_images_are_drawn_where_the_models_project() -> None:
+    """A box corner's pixel carries its model's colour (catches a flipped axis or offset)."""
+    a = s2c.Analysis(LESSON.resolve({"overlay": False}))
+    images = s2c.panel_images(a)
+    to_px = s2c.INTRINSICS.image_to_px
+    models = (None, a.ortho, a.fit.model)
+    colours = (s2c.PERSPECTIVE_RGB, s2c.ORTHO_RGB, s2c.AFFINE_RGB)
+    for image, model, colour in zip(images, models, colours, strict=True):
+        for p in to_px(a.uv(model)):
+            col, row = int(round(p[0])), int(round(p[1]))
+            patch = image[row - 1 : row + 2, col - 1 : col + 2].reshape(-1, 3).astype(int)
+            assert np.min(np.abs(patch - colour).sum(axis=1)) < 60, (model, p)
+
+
+def test_a_live_change_redraws_and_an_unchanged_setting_is_cached() -> None:
+    params = LESSON.defaults()
+    loop = LESSON.build(params)
+    first = loop.view()
+    assert loop.view() is first
+    LESSON.configure(loop, {**params, "distance_m": 3.0})
+    loop.step()
+    second = loop.view()
+    assert second is not first
+    assert loop.metrics()["ortho_rms_px"] < 0.2 * LESSON.run().metrics()["ortho_rms_px"]
+    assert [row["depth_ratio"] for row in loop.rows] == [pytest.approx(0.4 / 3.0)]
+
+
+def test_a_box_reaching_the_camera_is_shown_not_raised() -> None:
+    params = LESSON.resolve({"distance_m": 0.2, "depth_m": 1.0})
+    loop = LESSON.build(params)
+    assert loop.step()
+    view = loop.view()
+    m = loop.metrics()
+    assert np.isnan(m["ortho_rms_px"]) and m["nearest_m"] == pytest.approx(-0.3)
+    assert "Cannot compare" in view.readout and "distance_m" in view.readout
+    assert "no comparison" in view.metric
+    red = np.all(view.images[0].image_rgb == s2c.WARNING_RGB, axis=2)
+    assert red.any(), "the warning is written on the images"
+    for plot in view.plots:  # the depth sweep keeps only the settings in front of the camera
+        assert all(np.isfinite(values).all() for _, values in plot.series)
+    assert "2c-projection" in LESSON.id and loop.csv().count("\n") == 2
+
+
+def test_bad_values_are_refused_with_the_range() -> None:
+    with pytest.raises(ParamError, match="0.2 to 5 m"):
+        LESSON.resolve(texts={"distance_m": "0.1"})
+    with pytest.raises(ParamError, match="one of perspective | orthographic"):
+        LESSON.resolve({"data": "weak-perspective"})
+
+
+TRIES = {
+    "Three cameras, one box": {"distance_m": 1.5},
+    "A flat box is imaged exactly": {"depth_m": 0.0},
+    "Far away, orthography is good enough": {"depth_m": 0.4, "distance_m": 4.0},
+    "Fitting an affine camera by regression": {"distance_m": 1.0, "data": "orthographic"},
+    "The best linear approximation near P0": {
+        "data": "perspective",
+        "depth_m": 0.4,
+        "fit_at": -1.0,
+    },
+    "Affine sees where the box is, orthography does not": {
+        "fit_at": 0.0,
+        "offset_x_m": 0.5,
+        "offset_y_m": 0.0,
+    },
+    "A bigger calibration cube": {"patch_m": 0.4},
+}
+
+
+def test_guided_steps_are_reachable_in_order() -> None:
+    """A student who follows each "try this" in turn ticks every step; none is done before."""
+    assert set(TRIES) == {s.title for s in LESSON.steps}
+    params = LESSON.defaults()
+    loop = LESSON.build(params)
+    loop.step()
+    for step in LESSON.steps:
+        if step.done is not None:
+            assert not step.done(loop, params), f"{step.title}: done before trying"
+        params = LESSON.resolve({**params, **TRIES[step.title]})
+        LESSON.configure(loop, params)
+        loop.step()
+        if step.done is not None:
+            assert step.done(loop, params), step.title
+
+
+def test_each_step_also_works_from_the_defaults() -> None:
+    for step in LESSON.steps:
+        if step.done is None:
+            continue
+        params = LESSON.resolve(TRIES[step.title])
+        loop = LESSON.build(params).run()
+        assert step.done(loop, params), step.title
+
+
+def test_numbers_quoted_by_the_steps_are_the_lessons() -> None:
+    def m(**over):
+        return LESSON.run(**over).metrics()
+
+    start, far = m(), m(distance_m=4.0)
+    assert round(start["ortho_rms_px"]) == 45 and far["ortho_rms_px"] < 3.0
+    assert far["depth_ratio"] == pytest.approx(0.1)
+    ortho = m(distance_m=1.0, data="orthographic")
+    assert ortho["fit_residual_px"] < 1e-12
+    on_axis = m(offset_x_m=0.0, offset_y_m=0.0)
+    assert round(on_axis["ortho_rms_px"], 1) == round(on_axis["affine_rms_px"], 1) == 21.2
+    off_axis = m(offset_x_m=0.5, offset_y_m=0.0)
+    assert round(off_axis["ortho_rms_px"]) == 88 and round(off_axis["affine_rms_px"]) == 27
+    big = m(patch_m=0.4)
+    assert round(start["affine_max_px"]) == 34 and round(big["affine_max_px"]) == 25
+    assert start["affine_at_fit_px"] < 1.0 < big["affine_at_fit_px"]
+    assert m(patch_m=1.0)["affine_rms_px"] > start["affine_rms_px"]  # "and is worse"
