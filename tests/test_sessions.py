@@ -178,3 +178,53 @@ def test_a_closed_tab_leaves_nothing_behind(course) -> None:
     wait_for(lambda: len(_runner_threads()) == before, 10, "the runner thread to end")
     gc.collect()
     assert all(ref() is None for ref in refs), "a closed tab's objects are still referenced"
+
+
+def _toggle_lesson():
+    """A minimal scene lesson whose bool parameter adds and removes a panel, a plot, a frame."""
+    import numpy as np
+
+    from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+    from app.scene_loop import SceneLoop
+    from app.view import Frame, ImagePanel, Plot, View
+
+    def draw(loop):
+        extra = loop.params["extra"]
+        image = np.zeros((48, 64, 3), np.uint8)
+        return View(
+            frames=[Frame("a", np.eye(4))] + ([Frame("b", np.eye(4))] if extra else []),
+            images=[ImagePanel("first", image)] + ([ImagePanel("second", image)] if extra else []),
+            plots=[Plot("p", np.arange(3.0), (("y", np.arange(3.0)),))] if extra else [],
+        )
+
+    return Lesson(
+        id="0-toggle", section="test", title="toggle", summary="a test lesson",
+        equations=(Equation("1", "x"),), params=(Param("extra", "bool", False, "add items"),),
+        steps=(Step("only", "text"),),
+        build=lambda p: SceneLoop(p, draw),
+        configure=lambda loop, p: loop.params.update(p),
+        checks=(Check("none", "none", lambda: CheckResult(True, "")),),
+    )  # fmt: skip
+
+
+def test_view_items_that_come_and_go_are_added_and_removed() -> None:
+    lesson = _toggle_lesson()
+    course = Course(port=0, lessons={lesson.id: lesson})
+    tab = FakeTab(course.port)
+    try:
+        wait_for(lambda: course.sessions, what="a session")
+        (session,) = course.sessions.values()
+        wait_for(lambda: session.views_shown > 0, what="the first view")
+        assert set(session._images) == {"first"} and session.plots is None
+        assert len([n for n in session.scene.handles if n.startswith("/frame/")]) == 1
+        session._inputs["extra"].value = True
+        wait_for(lambda: set(session._images) == {"first", "second"}, what="the second panel")
+        wait_for(lambda: "/frame/b" in session.scene.handles, what="the second frame")
+        wait_for(lambda: session.plots is not None and "p" in session.plots.charts, what="a plot")
+        session._inputs["extra"].value = False
+        wait_for(lambda: set(session._images) == {"first"}, what="the panel to go")
+        wait_for(lambda: "/frame/b" not in session.scene.handles, what="the frame to go")
+        wait_for(lambda: not session.plots.charts, what="the plot to go")
+    finally:
+        tab.close()
+        course.stop()

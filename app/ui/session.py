@@ -122,7 +122,7 @@ class Session:
                 )
             )
             speed.on_update(lambda event: self._set_speed(event.target.value))
-        tabs = add(gui.add_tab_group())
+        tabs = self._tabs = add(gui.add_tab_group())
         with tabs.add_tab("Guide"):
             self.guide = GuidePanel(gui, lesson, self._step_changed)
         with tabs.add_tab("Parameters"):
@@ -224,6 +224,11 @@ class Session:
                 )  # fmt: skip
             else:
                 handle.image = panel.image_rgb
+        shown = {panel.name for panel in view.images}
+        for name in [n for n in self._images if n not in shown]:  # a panel the view dropped
+            handle = self._images.pop(name)
+            handle.remove()
+            self._handles.remove(handle)
         if view.images:
             self.frames_sent += 1
         if view.readout != self.readout.content:
@@ -235,6 +240,8 @@ class Session:
             status += f"<br>⚠ {escape(notice)}"
         self.status.content = status
         self.scene.update(view)
+        if view.plots and self.plots is None:  # plots the first view did not have: a new tab
+            self.plots = LivePlots(self.client.gui, self._tabs.add_tab("Plots"))
         if self.plots is not None and (
             now >= self._next_plot or snap.stop_reason is not None or not snap.playing
         ):
