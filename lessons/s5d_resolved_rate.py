@@ -121,6 +121,24 @@ PARAMS = (
         0.5,
     ),
     Param(
+        "estimated_camera",
+        "choice",
+        "error sliders",
+        "what the controller believes of the camera: the true one with the error sliders "
+        "above, or the intrinsics and hand-eye pose that lesson 2e's calibrations recover",
+        choices=("error sliders", "calibrated (2e)"),
+    ),
+    Param(
+        "calibration_noise_px",
+        "float",
+        0.25,
+        "corner noise of those calibrations (estimated_camera = calibrated (2e))",
+        "px",
+        0.0,
+        2.0,
+        0.05,
+    ),
+    Param(
         "tolerance_px",
         "float",
         0.5,
@@ -187,6 +205,20 @@ def build(params) -> ServoLoop:
     return loop
 
 
+def calibrated_camera(noise_px: float) -> tuple[Intrinsics, np.ndarray]:
+    """The intrinsics and ``e_x_c`` that lesson 2e's calibrations recover (its default views
+    and motions, corner noise ``noise_px`` [px]): deterministic, and cached there."""
+    from lessons.s2e_configurations import LESSON as CALIBRATION
+    from lessons.s2e_configurations import calibrate
+
+    p = CALIBRATION.resolve({"noise_px": noise_px, "he_noise_px": noise_px})
+    cal = calibrate(p["views"], p["noise_px"], p["distortion"], p["motions"], p["he_noise_px"],
+                    p["motion_set"], p["he_method"], p["pnp_intrinsics"], p["seed"])  # fmt: skip
+    if not (cal.intrinsic.ok and cal.hand_eye.ok):
+        raise ParamError("estimated_camera: the calibration of lesson 2e failed at this noise")
+    return cal.intrinsic.intrinsics, cal.hand_eye.T_ee_cam
+
+
 def configure(loop: ServoLoop, params) -> None:
     """Apply the live parameters to a loop (at its next tick)."""
     loop.controller.settings = IbvsSettings(
@@ -195,13 +227,16 @@ def configure(loop: ServoLoop, params) -> None:
         depth=params["depth"],
         depth_value=params["depth_value"],
     )
-    estimated = loop.scene.camera.intrinsics.with_errors(
-        params["focal_error"], params["principal_point_error_px"]
-    )
+    if params["estimated_camera"] == "calibrated (2e)":
+        estimated, loop.T_ee_cam_estimated = calibrated_camera(params["calibration_noise_px"])
+    else:
+        estimated = loop.scene.camera.intrinsics.with_errors(
+            params["focal_error"], params["principal_point_error_px"]
+        )
+        loop.T_ee_cam_estimated = hand_eye_estimate(
+            loop.scene.device.T_ee_cam, params["hand_eye_error_mm"], params["hand_eye_error_deg"]
+        )
     loop.controller.set_intrinsics(estimated)
-    loop.T_ee_cam_estimated = hand_eye_estimate(
-        loop.scene.device.T_ee_cam, params["hand_eye_error_mm"], params["hand_eye_error_deg"]
-    )
     s = loop.settings
     s.period = params["period"]
     s.delay_frames = params["delay_frames"]
@@ -266,8 +301,12 @@ STEPS = (
         "wrong focal length or principal point changes the path, not the end: when e = 0 the "
         "camera is at the goal.",
         "Set focal_error = 0.2 (20 %) and a hand-eye error of 10 mm and 5 deg: the final "
-        "image and pose errors are still zero.",
-        lambda loop, p: abs(p["focal_error"]) >= 0.15 and loop.converged,
+        "image and pose errors are still zero. Or set estimated_camera = calibrated (2e): "
+        "the controller then believes the camera that lesson 2e's calibrations recovered.",
+        lambda loop, p: (
+            (abs(p["focal_error"]) >= 0.15 or p["estimated_camera"] != "error sliders")
+            and loop.converged
+        ),
     ),
     Step(
         "Three Jacobians",

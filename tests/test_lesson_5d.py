@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from app import geometry as geo
+from app.camera import Intrinsics
 from app.lesson import ParamError, get_lesson
+from app.robot import T_EE_CAM_DEFAULT
 
 LESSON = get_lesson("5d-resolved-rate")
 
@@ -124,3 +126,17 @@ def test_goal_jacobian_follows_a_live_depth_change() -> None:
     v3 = fresh.controller.command(obs.projection.px, obs.projection.depth)
     assert not np.allclose(v1, v2)
     np.testing.assert_array_equal(v2, v3)
+
+
+def test_the_camera_calibrated_in_2e_serves_as_the_estimated_camera() -> None:
+    """IBVS reaches the goal with what 2e's calibrations recovered (errors of a few mm)."""
+    from lessons.s5d_resolved_rate import calibrated_camera
+
+    intrinsics, T_ee_cam = calibrated_camera(0.5)
+    assert intrinsics != Intrinsics() and not np.allclose(T_ee_cam, T_EE_CAM_DEFAULT, atol=1e-4)
+    metrics = LESSON.run(
+        {"robot": "ideal", "estimated_camera": "calibrated (2e)", "calibration_noise_px": 0.5,
+         "tolerance_px": 0.01, "max_steps": 3000}
+    ).metrics()  # fmt: skip
+    assert metrics["converged"]
+    assert metrics["final_position_error_mm"] < 0.05 and metrics["final_rotation_error_deg"] < 0.01

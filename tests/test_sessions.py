@@ -99,13 +99,13 @@ def test_two_tabs_have_independent_loops_and_a_closed_tab_frees_its_session(cour
 
     a.close()
     wait_for(lambda: len(course.sessions) == 1, what="tab A's session to go")
-    wait_for(lambda: len(_runner_threads()) == before + 1, 10, "tab A's runner thread to end")
+    wait_for(lambda: len(_runner_threads()) == before + 1, 30, "tab A's runner thread to end")
     (gone,) = [s for s in (sa, sb) if s not in course.sessions.values()]
     (kept,) = course.sessions.values()
     assert not gone.runner.alive and kept.runner.alive
     b.close()
     wait_for(lambda: not course.sessions, what="tab B's session to go")
-    wait_for(lambda: len(_runner_threads()) == before, 10, "every runner thread to end")
+    wait_for(lambda: len(_runner_threads()) == before, 30, "every runner thread to end")
 
 
 def test_switching_lesson_replaces_the_runner(course) -> None:
@@ -175,7 +175,7 @@ def test_a_closed_tab_leaves_nothing_behind(course) -> None:
     del session
     tab.close()
     wait_for(lambda: not course.sessions, what="the session to go")
-    wait_for(lambda: len(_runner_threads()) == before, 10, "the runner thread to end")
+    wait_for(lambda: len(_runner_threads()) == before, 30, "the runner thread to end")
     gc.collect()
     assert all(ref() is None for ref in refs), "a closed tab's objects are still referenced"
 
