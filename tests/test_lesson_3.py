@@ -1,0 +1,236 @@
+"""Lesson 3-architectures beyond its checks: the architectures' pieces, parameters, live
+changes, the diagrams, and the guided steps followed as a student would."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from app import geometry as geo
+from app.architectures import (
+    ArchitectureRun,
+    DynamicPanda,
+    PointTask,
+    RunSettings,
+    look_at,
+    resolve_min_norm,
+)
+from app.camera import Camera, Intrinsics
+from app.joint_servo import panda_joint_plant
+from app.lesson import ParamError, get_lesson
+from lessons import s3_architectures as s3
+from tools import diagrams
+
+LESSON = get_lesson("3-architectures")
+
+
+def test_the_tool_point_is_the_panda_tcp() -> None:
+    arm = DynamicPanda()
+    np.testing.assert_allclose(arm.P_ee, [0.0, 0.0, 0.1034], atol=1e-12)
+    np.testing.assert_allclose(arm.P_world(), arm.data.oMf[arm.tool_id].translation, atol=1e-12)
+    q = arm.q + 0.1
+    arm.set_q(q)
+    np.testing.assert_array_equal(arm.q, q)
+    pin.framesForwardKinematics(arm.model, arm.data, q)
+    np.testing.assert_allclose(arm.P_world(), arm.data.oMf[arm.tool_id].translation, atol=1e-12)
+
+
+def test_min_norm_resolution_realises_the_screw() -> None:
+    arm = DynamicPanda()
+    T_ee_frame = geo.make_pose(arm.T_world_ee()[:3, :3].T, arm.P_ee)
+    screw = np.array([0.02, -0.01, 0.03, 0.1, -0.05, 0.02])
+    dq = resolve_min_norm(arm, screw, T_ee_frame)
+    J_ee = pin.computeFrameJacobian(arm.model, arm.data, arm.q, arm.ee_id, pin.LOCAL)
+    J = geo.adjoint(geo.inverse(T_ee_frame)) @ J_ee
+    np.testing.assert_allclose(J @ dq, screw, atol=1e-6)  # damping 1e-3: a tiny bias
+    # Minimum norm: no component in the null space of J.
+    null = np.linalg.svd(J)[2][-1]
+    assert abs(null @ dq) < 1e-9
+    # The world-aligned frame at P: a pure translation moves P, in world axes, that fast.
+    dt = 1e-6
+    p0 = arm.P_world()
+    v = resolve_min_norm(arm, np.r_[0.01, 0.02, -0.03, 0, 0, 0], T_ee_frame)
+    arm.set_q(arm.q + v * dt)
+    np.testing.assert_allclose((arm.P_world() - p0) / dt, [0.01, 0.02, -0.03], atol=1e-6)
+
+
+def test_look_at_points_the_optical_axis() -> None:
+    T = look_at((1.0, -0.5, 1.0), (0.5, 0.0, 0.7))
+    R = T[:3, :3]
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-15)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    z = np.array([0.5, 0.0, 0.7]) - [1.0, -0.5, 1.0]
+    np.testing.assert_allclose(R[:, 2], z / np.linalg.norm(z), atol=1e-15)
+    assert abs(R[2, 0]) < 1e-15 and R[2, 1] < 0  # x level, y (image down) toward world down
+
+
+def test_image_rate_estimate_is_the_camera_velocity() -> None:
+    """J^+ (f_k - f_k-1) / T recovers the camera screw that moved the image (to O(T))."""
+    loop = LESSON.build(LESSON.resolve({"task": "ibvs"}))
+    run = loop.state["run"]
+    task, arm = run.task, run.arm
+    before = task.sense(arm)
+    dq = np.array([0.05, -0.03, 0.02, 0.04, -0.02, 0.03, 0.01])  # [rad/s]
+    J_ee = pin.computeFrameJacobian(arm.model, arm.data, arm.q, arm.ee_id, pin.LOCAL)
+    v_true = geo.adjoint(geo.inverse(arm.T_ee_cam)) @ J_ee @ dq  # the camera's own screw
+    dt = 1e-5
+    arm.set_q(arm.q + dq * dt)
+    after = task.sense(arm)
+    v_hat = task.rate_screw(after, before, dt)
+    np.testing.assert_allclose(v_hat, v_true, atol=1e-5 * np.abs(v_true).max() + 1e-9)
+
+
+def test_ecl_sees_the_true_distance_and_eol_the_calibrated_one() -> None:
+    arm = DynamicPanda()
+    T = look_at(s3.FIXED_CAMERA_EYE, s3.FIXED_CAMERA_LOOK_AT)
+    wrong = geo.make_pose(geo.rotation_xyz(0.01, -0.02, 0.015), [0.01, 0.02, -0.005]) @ T
+    cam = Camera(Intrinsics())
+    ecl = PointTask(s3.S_WORLD, cam, T, wrong, "ECL").sense(arm)
+    eol = PointTask(s3.S_WORLD, cam, T, wrong, "EOL").sense(arm)
+    true = 1e3 * np.linalg.norm(arm.P_world() - s3.S_WORLD)
+    assert ecl.norm == pytest.approx(true, rel=1e-12) and ecl.true_error_mm == pytest.approx(true)
+    S_hat = wrong @ geo.inverse(T) @ np.r_[s3.S_WORLD, 1.0]
+    assert eol.norm == pytest.approx(1e3 * np.linalg.norm(arm.P_world() - S_hat[:3]), rel=1e-12)
+
+
+def test_run_settings_refuse_nonsense() -> None:
+    with pytest.raises(ValueError, match="structure"):
+        RunSettings(structure="hybrid")
+    with pytest.raises(ValueError, match="camera period"):
+        RunSettings(camera_steps=0)
+
+
+def test_parameters_and_their_effects() -> None:
+    names = {p.name for p in LESSON.params}
+    assert {"task", "structure", "endpoint", "gain", "camera_rate_hz", "hand_eye_error_mm",
+            "hand_eye_error_deg", "joint_bandwidth_hz", "joint_damping"} <= names  # fmt: skip
+    assert not LESSON.param("structure").live and LESSON.param("gain").live
+    assert LESSON.param("camera_rate_hz").live and LESSON.param("hand_eye_error_mm").live
+    with pytest.raises(ParamError, match="2 to 500 Hz"):
+        LESSON.resolve(texts={"camera_rate_hz": "1000"})
+    with pytest.raises(ParamError, match="friction"):  # joint 7's friction damps more
+        LESSON.build(LESSON.resolve({"joint_bandwidth_hz": 0.5, "joint_damping": 0.05}))
+
+
+def test_camera_rate_is_a_whole_number_of_joint_periods_and_live() -> None:
+    params = LESSON.resolve({"camera_rate_hz": 30.0})
+    loop = LESSON.build(params)
+    run = loop.state["run"]
+    assert run.settings.camera_steps == 33 and loop.settings.period == pytest.approx(0.033)
+    loop.step()
+    LESSON.configure(loop, {**params, "camera_rate_hz": 100.0})
+    loop.step()
+    assert loop.t == pytest.approx(0.033 + 0.010)
+    assert "100.0 Hz" in loop.view().readout
+
+
+def test_live_hand_eye_error_reaches_the_point_task() -> None:
+    params = LESSON.resolve({"task": "point"})
+    loop = LESSON.build(params)
+    task = loop.state["run"].task
+    assert s3.eol_offset_mm(task) < 1e-9
+    LESSON.configure(loop, {**params, "hand_eye_error_mm": 20.0})
+    assert s3.eol_offset_mm(task) == pytest.approx(20.0, rel=1e-12)  # pure translation
+
+
+def test_direct_and_look_and_move_start_with_the_same_torque() -> None:
+    """Same gains: at rest, the direct law's first torque is Kd times the first joint
+    velocity the joint servo is asked for (posture pull aside: the arm starts at home)."""
+    lam = LESSON.build(LESSON.resolve({"task": "point"}))
+    direct = LESSON.build(LESSON.resolve({"task": "point", "structure": "direct"}))
+    lam.step()
+    direct.step()
+    tau_lam = lam.state["run"].joint_logs[0].tau[0]
+    tau_dir = direct.state["run"].joint_logs[0].tau[0]
+    np.testing.assert_allclose(tau_dir, tau_lam, rtol=1e-5, atol=1e-6)
+
+
+def test_a_diverging_run_is_shown_not_raised() -> None:
+    loop = s3.run_headless(task="ibvs", structure="direct", gain=5.0)
+    assert loop.stopped and not loop.converged
+    view = loop.view()
+    assert view.images[1].image_rgb.shape == (480, 640, 3)
+    assert "direct" in view.readout and loop.csv().count("\n") > 2
+    assert not loop.step()  # a stopped run takes no more steps
+
+
+def test_every_view_is_consistent() -> None:
+    for task in ("ibvs", "point", "joint-step"):
+        loop = LESSON.build(LESSON.resolve({"task": task}))
+        for _ in range(3):
+            loop.step()
+        view = loop.view()
+        assert [p.name for p in view.images] == ["structure", "camera"]
+        for plot in view.plots:
+            assert all(len(values) == len(plot.x) for _, values in plot.series), plot.name
+        assert view.arm_q is not None and view.metric
+
+
+def test_diagram_follows_the_two_questions() -> None:
+    expect = {
+        ("ibvs", "look-and-move"): "fig4",
+        ("ibvs", "direct"): "fig6",
+        ("point", "look-and-move"): "fig3",
+        ("point", "direct"): "fig5",
+    }
+    for (task, structure), fig in expect.items():
+        params = LESSON.resolve({"task": task, "structure": structure})
+        assert s3.current_diagram(params) == fig
+    assert s3.current_diagram(LESSON.resolve({"diagram": "fig5"})) == "fig5"
+
+
+def test_committed_diagrams_are_what_the_script_draws(tmp_path) -> None:
+    written = diagrams.draw_all(tmp_path)
+    assert {p.name for p in written} == set(s3.DIAGRAMS.values())
+    for key, name in s3.DIAGRAMS.items():
+        committed = cv2.imread(str(s3.ASSETS / name))
+        fresh = cv2.imread(str(tmp_path / name))
+        assert committed is not None, f"assets/{name} is missing: run python -m tools.diagrams"
+        np.testing.assert_array_equal(committed, fresh, err_msg=name)
+        rgb = s3.diagram_rgb(key)
+        np.testing.assert_array_equal(rgb, committed[:, :, ::-1])
+
+
+def test_headless_run_metrics() -> None:
+    loop = LESSON.build(LESSON.resolve({"task": "point", "hand_eye_error_mm": 10.0}))
+    loop.run()
+    m = loop.metrics()
+    assert m["converged"] and m["error_unit"] == "mm"
+    assert abs(m["final_true_error_mm"] - m["eol_offset_mm"]) <= m["final_error"]
+
+
+def test_guided_steps_are_reachable() -> None:
+    """Each step's condition becomes true by doing what its 'try this' says."""
+    tries = {
+        "Two questions, four structures": {"diagram": "fig5"},
+        "The joint servo": {"task": "joint-step", "joint_damping": 0.3},
+        "Dynamic look-and-move (Fig. 4)": {"task": "ibvs", "structure": "look-and-move"},
+        "Direct visual servo (Fig. 6)": {"structure": "direct"},
+        "How fast must the camera be?": {"structure": "direct", "camera_rate_hz": 100.0},
+        "Stable but slow": {
+            "structure": "direct", "camera_rate_hz": 25.0, "gain": 2.0,
+            "direct_gain_scale": 0.2,
+        },
+        "An error in 3D (Fig. 3)": {"task": "point", "structure": "look-and-move"},
+        "EOL: an error nobody sees": {"task": "point", "hand_eye_error_mm": 20.0},
+        "ECL: watch the tool": {"task": "point", "hand_eye_error_mm": 20.0, "endpoint": "ECL"},
+    }  # fmt: skip
+    assert set(tries) == {s.title for s in LESSON.steps}
+    untouched = LESSON.build(LESSON.defaults())
+    for step in LESSON.steps:
+        params = LESSON.resolve(tries[step.title])
+        loop = LESSON.build(params)
+        loop.run()
+        assert step.done is not None and step.done(loop, params), step.title
+        assert not step.done(untouched, LESSON.defaults()), f"{step.title}: done before trying"
+
+
+def test_a_run_is_deterministic() -> None:
+    a = s3.run_headless(task="ibvs", max_time_s=1.0)
+    b = s3.run_headless(task="ibvs", max_time_s=1.0)
+    assert a.csv() == b.csv()
+    assert isinstance(a.state["run"], ArchitectureRun)
+    plant = panda_joint_plant(a.state["run"].arm.model, a.state["run"].arm.home)
+    np.testing.assert_array_equal(plant.inertia, a.state["run"].plant.inertia)
