@@ -74,6 +74,10 @@ class Param:
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"parameter {self.name}: kind must be one of {KINDS}")
+        if self.kind in ("float", "int") and None in (self.low, self.high, self.step):
+            raise ValueError(f"parameter {self.name}: a number needs low, high and step")
+        if self.kind == "choice" and not self.choices:
+            raise ValueError(f"parameter {self.name}: a choice needs its choices")
         self.validate(self.default)
 
     def describe_range(self) -> str:

@@ -30,3 +30,12 @@ def test_every_lesson_is_complete() -> None:
         assert len(names) == len(set(names)), f"{lesson.id}: duplicate parameter names"
         loop = lesson.build(lesson.defaults())
         assert loop.step(), f"{lesson.id}: the default run cannot take one step"
+
+
+def test_a_declaration_missing_what_its_input_needs_is_refused() -> None:
+    from app.lesson import Param
+
+    with pytest.raises(ValueError, match="low, high and step"):
+        Param("gain", "float", 1.0, "no range, no step")
+    with pytest.raises(ValueError, match="choices"):
+        Param("mode", "choice", "a", "no choices")

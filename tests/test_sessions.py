@@ -76,17 +76,12 @@ def course():
     c.stop()
 
 
-def _runner_threads() -> list[threading.Thread]:
-    return [t for t in threading.enumerate() if t.name.startswith("vservo-runner")]
-
-
 def test_two_tabs_have_independent_loops_and_a_closed_tab_frees_its_session(course) -> None:
-    before = len(_runner_threads())
     a, b = FakeTab(course.port), FakeTab(course.port)
     wait_for(lambda: len(course.sessions) == 2, what="two sessions")
     sa, sb = course.sessions.values()
     assert sa.runner is not sb.runner and sa.runner.loop is not sb.runner.loop
-    assert len(_runner_threads()) == before + 2
+    assert sa.runner.alive and sb.runner.alive and sa.runner._thread is not sb.runner._thread
 
     sa.runner.set_param("gain", 2.0)
     sa.runner.set_param("robot", "ideal")
@@ -99,13 +94,13 @@ def test_two_tabs_have_independent_loops_and_a_closed_tab_frees_its_session(cour
 
     a.close()
     wait_for(lambda: len(course.sessions) == 1, what="tab A's session to go")
-    wait_for(lambda: len(_runner_threads()) == before + 1, 30, "tab A's runner thread to end")
     (gone,) = [s for s in (sa, sb) if s not in course.sessions.values()]
     (kept,) = course.sessions.values()
-    assert not gone.runner.alive and kept.runner.alive
+    wait_for(lambda: not gone.runner.alive, 30, "the closed tab's runner thread to end")
+    assert kept.runner.alive
     b.close()
     wait_for(lambda: not course.sessions, what="tab B's session to go")
-    wait_for(lambda: len(_runner_threads()) == before, 30, "every runner thread to end")
+    wait_for(lambda: not kept.runner.alive, 30, "the last runner thread to end")
 
 
 def test_switching_lesson_replaces_the_runner(course) -> None:
@@ -164,10 +159,10 @@ def test_a_closed_tab_leaves_nothing_behind(course) -> None:
     import gc
     import weakref
 
-    before = len(_runner_threads())
     tab = FakeTab(course.port)
     wait_for(lambda: course.sessions, what="a session")
     session = next(iter(course.sessions.values()))
+    thread = session.runner._thread
     refs = [weakref.ref(o) for o in (session, session.runner, session.runner.loop)]
     session.runner.play()
     loop = refs[2]
@@ -175,7 +170,7 @@ def test_a_closed_tab_leaves_nothing_behind(course) -> None:
     del session
     tab.close()
     wait_for(lambda: not course.sessions, what="the session to go")
-    wait_for(lambda: len(_runner_threads()) == before, 30, "the runner thread to end")
+    wait_for(lambda: not thread.is_alive(), 30, "the runner thread to end")
     gc.collect()
     assert all(ref() is None for ref in refs), "a closed tab's objects are still referenced"
 

@@ -36,7 +36,7 @@ class LivePlots:
 
     def update(self, plots: list[Plot]) -> None:
         names = set()
-        for plot in plots:
+        for order, plot in enumerate(plots):
             names.add(plot.name)
             labels = tuple((label, *color) for label, _, *color in plot.series)
             data = (plot.x, *(values for _, values, *_ in plot.series))
@@ -48,7 +48,9 @@ class LivePlots:
             if known is not None:
                 known[1].remove()
             with self.container:
-                chart = self.gui.add_uplot(data, title=plot.name, aspect=2.0, **_options(plot))
+                chart = self.gui.add_uplot(
+                    data, title=plot.name, aspect=2.0, order=order, **_options(plot)
+                )  # in the view's order, also when one is made again
             self.charts[plot.name] = (key, chart)
         for name in [n for n in self.charts if n not in names]:
             self.charts.pop(name)[1].remove()

@@ -107,6 +107,7 @@ class Session:
         add(gui.add_markdown(f"**{escape(lesson.title)}** · {escape(lesson.summary)}"))
         first = runner.loop.view()
         self._images: dict[str, Any] = {}
+        self._sent: dict[str, Any] = {}  # the image array each panel shows now
         for panel in first.images:
             self._images[panel.name] = add(
                 gui.add_image(panel.image_rgb, label=panel.caption or panel.name, format="jpeg")
@@ -217,16 +218,21 @@ class Session:
         self.views_shown += 1
         for panel in view.images:
             handle = self._images.get(panel.name)
+            label = panel.caption or panel.name
             if handle is None:  # a panel the first view did not have: at the end of the list
                 handle = self._images[panel.name] = self._add(
-                    self.client.gui.add_image(panel.image_rgb, label=panel.caption or panel.name,
-                                              format="jpeg", order=self.readout.order - 0.5)
+                    self.client.gui.add_image(panel.image_rgb, label=label, format="jpeg",
+                                              order=self.readout.order - 0.5)
                 )  # fmt: skip
-            else:
+            elif self._sent.get(panel.name) is not panel.image_rgb:  # an unchanged image: not sent
                 handle.image = panel.image_rgb
+            if handle.label != label:
+                handle.label = label
+            self._sent[panel.name] = panel.image_rgb
         shown = {panel.name for panel in view.images}
         for name in [n for n in self._images if n not in shown]:  # a panel the view dropped
             handle = self._images.pop(name)
+            self._sent.pop(name, None)
             handle.remove()
             self._handles.remove(handle)
         if view.images:
