@@ -64,8 +64,9 @@ class LatencyLine:
     period, then that of sample ``k - n``. Before any command arrives the device is at rest.
     """
 
-    def __init__(self, delay: float = 0.0):
+    def __init__(self, delay: float = 0.0, width: int = 6):
         self.history: deque[np.ndarray] = deque()
+        self.rest = np.zeros(width)  # the command before any arrives (a screw: 6 zeros)
         self.set_delay(delay)
 
     def set_delay(self, delay: float) -> None:
@@ -78,7 +79,7 @@ class LatencyLine:
     def _issued(self, ago: int) -> np.ndarray:
         if ago < len(self.history):
             return self.history[-1 - ago]
-        return np.zeros(6)
+        return self.rest
 
     def push(self, screw: np.ndarray) -> list[tuple[np.ndarray, float]]:
         self.history.append(np.array(screw, dtype=float))

@@ -74,11 +74,12 @@ class TargetRenderer:
         px_per_m = n / self.plane_side_m
         radius = max(3, int(round(0.06 * np.ptp(self.points_target[:, 0]) * px_per_m)))
         for X, Y, _ in self.points_target:
+            # Sub-pixel centre (OpenCV's pixel centres are integers, as S assumes).
             centre = (
-                int(round((X + self.plane_side_m / 2) * px_per_m)),
-                int(round((Y + self.plane_side_m / 2) * px_per_m)),
+                int(round((X + self.plane_side_m / 2) * px_per_m * SUB)),
+                int(round((Y + self.plane_side_m / 2) * px_per_m * SUB)),
             )
-            cv2.circle(tex, centre, radius, (20, 20, 20), -1, cv2.LINE_AA)
+            cv2.circle(tex, centre, radius * SUB, (20, 20, 20), -1, cv2.LINE_AA, SHIFT)
         return tex
 
     def render(

@@ -30,8 +30,9 @@ def test_dots_are_rendered_at_their_projections() -> None:
     found = _dark_blob_centroids(image)
     assert len(found) == 4
     for p in expected:
-        # A projected circle's centroid is not the projected centre; at this range < 0.5 px.
-        assert np.min(np.linalg.norm(found - p, axis=1)) < 0.5
+        # A projected circle's centroid is not the projected centre (< 0.1 px at this range),
+        # plus the texture's bilinear sampling; dots placed to the texel were 0.54 px off.
+        assert np.min(np.linalg.norm(found - p, axis=1)) < 0.25
 
 
 def test_overlays_and_bad_states_do_not_crash() -> None:
