@@ -28,6 +28,7 @@ class ServoView:
         self.loop = loop
         scene = loop.scene
         self.renderer = TargetRenderer(scene.camera.intrinsics, scene.points_target)
+        self.texture_rgb = np.ascontiguousarray(self.renderer.texture[:, :, ::-1])
 
     def view(self) -> View:
         loop = self.loop
@@ -47,7 +48,6 @@ class ServoView:
                 CameraView("goal camera", goal, intrinsics.fov_y_rad, intrinsics.aspect,
                            GOAL_COLOR)
             )  # fmt: skip
-        texture = np.ascontiguousarray(self.renderer.texture[:, :, ::-1])
         n = scene.points_target.shape[0]
         t = rec.latest("t").reshape(-1)
         error = rec.latest("error_norm").reshape(-1)
@@ -66,7 +66,10 @@ class ServoView:
             lines=[Polyline("camera path", self._camera_path(), CAMERA_COLOR)],
             planes=[
                 TexturedPlane(
-                    "target plane", scene.T_world_target, texture, self.renderer.plane_side_m
+                    "target plane",
+                    scene.T_world_target,
+                    self.texture_rgb,
+                    self.renderer.plane_side_m,
                 )
             ],  # fmt: skip
             arm_q=np.array(device.q, dtype=float) if device.q.size else None,

@@ -34,6 +34,7 @@ __all__ = ["Skipped", "print_table", "run"]
 
 VIEWPORT = {"width": 1600, "height": 1000}
 LONG_RUN = {"tolerance_px": 1e-6, "max_steps": 20000}  # no convergence inside the window
+LESSON_ID = "5d-resolved-rate"  # the lesson measured: a camera image, an arm, plots
 # (name, robot, speed); the first one gives the unsuffixed keys.
 VARIANTS = (
     ("panda_x1", "panda", 1.0),
@@ -247,7 +248,7 @@ def run(quick: bool = False) -> dict:
     variants = [v for v in VARIANTS if not quick or v[0] in QUICK_VARIANTS]
     results: dict[str, float] = {"cpus": float(os.cpu_count() or 1)}
     t_start = time.perf_counter()
-    course = Course(port=0)
+    course = Course(port=0, lesson_id=LESSON_ID)
     try:
         with tempfile.TemporaryDirectory(prefix="vservo-bench-") as profile, sync_playwright() as p:
             context = launch(p, profile, viewport=VIEWPORT)

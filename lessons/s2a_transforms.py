@@ -137,7 +137,7 @@ def _draw(loop: SceneLoop) -> View:
     T_c_t = geo.inverse(poses["c"]) @ poses["t"]
     seen = camera.project(geo.transform_points(T_c_t, np.array([[*coords["t"]]])))
     image = renderer.render(T_c_t, Overlay(features_px=seen.px))[:, :, ::-1]
-    texture = np.ascontiguousarray(renderer.texture[:, :, ::-1])
+    texture = loop.state["texture_rgb"]
     intr = camera.intrinsics
     return View(
         frames=frames,
@@ -155,10 +155,12 @@ def _draw(loop: SceneLoop) -> View:
 def build(params) -> SceneLoop:
     loop = SceneLoop(params, _draw)
     camera = Camera(Intrinsics())
+    renderer = TargetRenderer(camera.intrinsics, square_target(0.2))
     loop.state.update(
         arm=PandaArm(),
         camera=camera,
-        renderer=TargetRenderer(camera.intrinsics, square_target(0.2)),
+        renderer=renderer,
+        texture_rgb=np.ascontiguousarray(renderer.texture[:, :, ::-1]),
     )
     configure(loop, params)
     return loop

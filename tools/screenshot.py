@@ -21,7 +21,7 @@ PLAY_SECONDS = 3.0  # [s] simulated time played before the picture (at x1, wall 
 
 
 def main(out: str = "assets/course.png") -> Path:
-    course = Course(port=0)
+    course = Course(port=0, lesson_id="5d-resolved-rate")
     try:
         with sync_playwright() as p:
             context = launch(p, tempfile.mkdtemp(), viewport={"width": 1500, "height": 920})

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 import time
+import zlib
 
 import numpy as np
 
@@ -23,6 +24,11 @@ VIEWPOINT = {"position": (0.15, -1.75, 1.3), "look_at": (0.75, 0.05, 0.6), "up":
 SLOW_PERIOD = 0.25  # [s] point sets, arrows and paths are re-sent at most this often
 IMAGE_PERIOD = 0.1  # [s] between two images on a frustum
 FRUSTUM_IMAGE_PX = 320  # images on frustums are sent at most this wide
+
+
+def _fingerprint(image: np.ndarray) -> tuple:
+    """What identifies an image's content, cheaply (CRC-32 of its bytes)."""
+    return (image.shape, zlib.crc32(np.ascontiguousarray(image).data))
 
 
 def _node(kind: str, name: str) -> str:
@@ -68,7 +74,10 @@ class SceneView:
                 self.handles[node].image = np.ascontiguousarray(c.image_rgb[::step, ::step])
                 self.keys[node + "#img"] = ()
         for p in view.planes:
-            key = (id(p.texture_rgb), p.side)
+            key = (
+                _fingerprint(p.texture_rgb),
+                p.side,
+            )  # a texture is sent again only if it changed
             node = self._keep(seen, "plane", p.name, key, self._make_plane, p)
             self._pose(node, p.T_world)
         for item in view.points:
