@@ -108,10 +108,15 @@ class Session:
         first = runner.loop.view()
         self._images: dict[str, Any] = {}
         self._sent: dict[str, Any] = {}  # the image array each panel shows now
+        # Several images go in a folder the student can fold away to reach what follows.
+        self._image_folder = (
+            add(gui.add_folder(f"Images ({len(first.images)})")) if len(first.images) > 1 else None
+        )
         for panel in first.images:
-            self._images[panel.name] = add(
-                gui.add_image(panel.image_rgb, label=panel.caption or panel.name, format="jpeg")
-            )
+            with self._image_folder or contextlib.nullcontext():
+                self._images[panel.name] = add(
+                    gui.add_image(panel.image_rgb, label=panel.caption or panel.name, format="jpeg")
+                )
         self.readout = add(gui.add_markdown(first.readout, visible=bool(first.readout)))
         self.status = add(gui.add_markdown("starting…"))
         if getattr(runner.loop, "animated", True):  # a static scene has no time to run
@@ -219,11 +224,13 @@ class Session:
         for panel in view.images:
             handle = self._images.get(panel.name)
             label = panel.caption or panel.name
-            if handle is None:  # a panel the first view did not have: at the end of the list
-                handle = self._images[panel.name] = self._add(
-                    self.client.gui.add_image(panel.image_rgb, label=label, format="jpeg",
-                                              order=self.readout.order - 0.5)
-                )  # fmt: skip
+            if handle is None:  # a panel the first view did not have: after the others
+                with self._image_folder or contextlib.nullcontext():
+                    order = None if self._image_folder else self.readout.order - 0.5
+                    handle = self._images[panel.name] = self._add(
+                        self.client.gui.add_image(panel.image_rgb, label=label, format="jpeg",
+                                                  order=order)
+                    )  # fmt: skip
             elif self._sent.get(panel.name) is not panel.image_rgb:  # an unchanged image: not sent
                 handle.image = panel.image_rgb
             if handle.label != label:
