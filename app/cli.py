@@ -196,7 +196,7 @@ def _run(args) -> int:
         loop = lesson.build(params)
     except ParamError as err:
         raise UsageError(str(err)) from None
-    trace = loop.run()
+    trace = _run_with_progress(loop) if hasattr(loop, "progress") else loop.run()
     metrics = trace.metrics()
     if out is not None:
         try:
@@ -223,6 +223,27 @@ def _run(args) -> int:
         if out is not None:
             print(f"  {'trace':<26} {out}")
     return 0
+
+
+def _run_with_progress(loop):
+    """Run a loop that reports ``progress`` (done, total), drawing a bar on stderr."""
+    width = 30
+    shown = None
+    tty = sys.stderr.isatty()
+    running = True
+    while running:  # one more pass after the last step: it shows the final count
+        running = loop.step()
+        done, total = loop.progress
+        if (done, total) != shown and total:
+            shown = (done, total)
+            bar = "#" * (width * done // total)
+            line = f"  sweep [{bar:<{width}}] {done}/{total}"
+            print(
+                f"\r{line}" if tty else line, end="" if tty else "\n", file=sys.stderr, flush=True
+            )
+    if tty and shown:
+        print(file=sys.stderr)
+    return loop
 
 
 def _jsonable(metrics: dict) -> dict:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -149,8 +150,10 @@ def _from_csv(text: str) -> Trace:
     data = np.array(rows[1:], dtype=float).reshape(-1, len(names))
     col = {name: data[:, i] for i, name in enumerate(names)}
 
-    def group(prefix: str) -> np.ndarray:
-        picked = [name for name in names if name.startswith(prefix)]
+    def group(prefix: str, suffix: str = r"\d+") -> np.ndarray:
+        """The columns named exactly ``prefix`` + ``suffix`` (a regex), in file order."""
+        pattern = re.compile(re.escape(prefix) + suffix)
+        picked = [name for name in names if pattern.fullmatch(name)]
         return (
             np.stack([col[name] for name in picked], axis=1) if picked else np.empty((len(data), 0))
         )
@@ -158,10 +161,10 @@ def _from_csv(text: str) -> Trace:
     n = len(data)
     return Trace(
         t=col["t"],
-        T_cam_target=group("T_cam_target_").reshape(n, 4, 4),
-        velocity_cam=group("velocity_cam_"),
-        features_px=group("features_px_"),
-        features_desired_px=group("features_desired_px_"),
+        T_cam_target=group("T_cam_target_", r"\d\d").reshape(n, 4, 4),
+        velocity_cam=group("velocity_cam_", "(?:" + "|".join(_SCREW) + ")"),
+        features_px=group("features_px_", r"\d+_[uv]"),
+        features_desired_px=group("features_desired_px_", r"\d+_[uv]"),
         error_norm=col["error_norm"],
         depth=group("depth_"),
         condition=col["condition"],

@@ -267,3 +267,19 @@ def test_metrics_of_a_converged_ideal_run(lesson):
     # a looser tolerance converges earlier in the same trace
     loose = trace.metrics(tolerance_px=1.0)
     assert loose["samples_to_converge"] < m["samples_to_converge"]
+
+
+def test_csv_columns_that_only_share_a_prefix_do_not_join_a_field(tmp_path) -> None:
+    """A lesson may add columns (e.g. T_cam_target_estimated_00): loading ignores them."""
+    from app.lesson import get_lesson
+    from app.trace import load
+
+    trace = get_lesson("5d-resolved-rate").run(robot="ideal", max_steps=5)
+    text = trace.to_csv().replace("\nt,", "\nT_cam_target_estimated_00,t,", 1)
+    lines = text.splitlines()
+    head = [i for i, line in enumerate(lines) if line.startswith("T_cam_target_estimated")][0]
+    lines[head + 1 :] = ["9.9," + line for line in lines[head + 1 :]]
+    path = tmp_path / "extra.csv"
+    path.write_text("\n".join(lines) + "\n")
+    back = load(path)
+    np.testing.assert_allclose(back.T_cam_target, trace.T_cam_target)
