@@ -210,7 +210,7 @@ class LessonRunner:
                 deadline = now
             for _ in range(ticks):
                 with self.lock:
-                    self.loop.step()
+                    self._step()
             stopped_now = ticks > 0 and self.loop.stopped
             due = ticks and (now - last_step_check >= STEP_CHECK_PERIOD or stopped_now)
             if due or changed:  # a change can do what a step asks, even while paused
@@ -220,6 +220,14 @@ class LessonRunner:
                 self._publish()
                 last_publish = now
 
+    def _step(self) -> None:
+        """One tick; a lesson that raises stops its run with the reason, the thread goes on."""
+        try:
+            self.loop.step()
+        except Exception as err:
+            log.exception("a step of %s failed", self.lesson.id)
+            self.loop.stop_reason = f"the lesson failed: {type(err).__name__}: {err}"
+
     def _apply(self, pending: dict[str, Any], commands: list[str]) -> int:
         """Apply the inbox; the number of single steps asked for."""
         if "__speed__" in pending:
@@ -227,7 +235,7 @@ class LessonRunner:
         if "__step__" in pending:
             self.current_step = pending.pop("__step__")
         ticks = 0
-        rebuild = "reset" in commands
+        fresh = False  # a new run was built in this pass (a reset after it changes nothing)
         if pending:
             old = dict(self.params)
             self.params.update(pending)
@@ -235,7 +243,7 @@ class LessonRunner:
             try:
                 if starts_anew:
                     self._rebuild()
-                    rebuild = False
+                    fresh = True
                 else:
                     with self.lock:
                         self.lesson.configure(self.loop, self.params)
@@ -243,10 +251,11 @@ class LessonRunner:
                 self._reverted = {n: old[n] for n in pending}
                 self.params = old
                 self._notice = f"not applied: {err}"
-        for command in commands:
+        for command in commands:  # in the order they came: Reset then Step steps the new run
+            new_run = command == "reset" or (command == "play" and self.loop.stopped)
+            if new_run and not fresh:
+                fresh = self._try_rebuild()
             if command == "play":
-                if self.loop.stopped:
-                    rebuild = True
                 self.playing = True
             elif command == "pause":
                 self.playing = False
@@ -256,9 +265,16 @@ class LessonRunner:
                     self._notice = "the run has stopped: press Reset (or Play) to run again"
                 else:
                     ticks += 1
-        if rebuild:
-            self._rebuild()
+                    fresh = False
         return ticks
+
+    def _try_rebuild(self) -> bool:
+        try:
+            self._rebuild()
+            return True
+        except (ParamError, ValueError) as err:
+            self._notice = f"could not start a new run: {err}"
+            return False
 
     def _rebuild(self) -> None:
         loop = self.lesson.build(self.params)  # may raise ParamError: the old run stays

@@ -254,3 +254,21 @@ def test_a_change_ticks_the_current_step_without_playing() -> None:
         assert not r.playing and r.loop.k == 0
     finally:
         r.close()
+
+
+def test_a_lesson_that_raises_stops_its_run_and_the_runner_goes_on(runner) -> None:
+    def broken_configure(loop, params):
+        LESSON.configure(loop, params)
+        if params["gain"] > 5.0:  # a bug that only shows in a step
+            loop.controller.command = lambda *_: (_ for _ in ()).throw(RuntimeError("boom"))
+
+    r = runner(lesson=dataclasses.replace(LESSON, configure=broken_configure))
+    r.set_param("gain", 6.0)
+    r.step_once()
+    wait_for(lambda: r.test_sink.last.stop_reason is not None, what="the stop")
+    assert "the lesson failed: RuntimeError: boom" in r.test_sink.last.stop_reason
+    assert r.alive
+    r.set_param("gain", 1.0)
+    r.reset()
+    r.step_once()
+    wait_for(lambda: r.test_sink.last.k == 1 and r.test_sink.last.stop_reason is None)
