@@ -57,6 +57,7 @@ from app.joint_servo import (
     phi_functions,
     step_response,
 )
+from app.loop import RunState
 from app.robot import PandaArm
 from app.scene import EyeInHandScene
 
@@ -386,7 +387,7 @@ class Record:
     cam_world: list = field(default_factory=list)  # [m] the (eye-in-hand) camera centre
 
 
-class ArchitectureRun:
+class ArchitectureRun(RunState):
     """One task under one structure: :meth:`step` is one camera period (see the module doc)."""
 
     def __init__(
@@ -419,18 +420,6 @@ class ArchitectureRun:
     @property
     def t(self) -> float:
         return self.sim.t
-
-    @property
-    def stopped(self) -> bool:
-        return self.stop_reason is not None
-
-    @property
-    def converged(self) -> bool:
-        return self.stop_reason == "converged"
-
-    def _stop(self, reason: str) -> bool:
-        self.stop_reason = reason
-        return False
 
     def step(self) -> bool:
         """Sample, decide, act for one camera period; False once the run has stopped."""
@@ -558,7 +547,7 @@ class ArchitectureRun:
         return out
 
 
-class JointStepRun:
+class JointStepRun(RunState):
     """The joint servo alone on the arm: joint ``joint`` (0-based) has its set-point stepped
     by ``step_rad`` [rad] at t = 0, watched for ``duration`` [s]; ``step(dt)`` advances dt."""
 
@@ -590,14 +579,6 @@ class JointStepRun:
     @property
     def t(self) -> float:
         return self.sim.t
-
-    @property
-    def stopped(self) -> bool:
-        return self.stop_reason is not None
-
-    @property
-    def converged(self) -> bool:
-        return self.stop_reason == "converged"
 
     def step(self, dt: float) -> None:
         if self.stopped:

@@ -29,7 +29,7 @@ from app.servo_view import ServoView
 from app.trace import Trace, TraceRecorder
 from app.view import View
 
-__all__ = ["LatencyLine", "LoopSettings", "ServoLoop"]
+__all__ = ["LatencyLine", "LoopSettings", "RunState", "ServoLoop"]
 
 RUNAWAY_DEPTH_M = 100.0  # a camera this far from the target has diverged
 RUNAWAY_SPEED = 1e3  # a commanded speed above this [m/s or rad/s] has diverged
@@ -53,6 +53,33 @@ class LoopSettings:
         ``||e|| ~ s sqrt(n)``; the threshold is raised to ``3 s sqrt(n)``.
         """
         return max(self.tolerance_px, 3.0 * self.noise_px * math.sqrt(n_coordinates))
+
+
+class RunState:
+    """What every lesson loop shares: ``stopped`` and ``converged`` from ``stop_reason``, and
+    the time ``t`` [s] of the next sample from ``k`` samples of ``settings.period``."""
+
+    k: int
+    stop_reason: str | None
+    settings: LoopSettings
+
+    @property
+    def t(self) -> float:
+        """Time of the next sample [s]."""
+        return self.k * self.settings.period
+
+    @property
+    def stopped(self) -> bool:
+        return self.stop_reason is not None
+
+    @property
+    def converged(self) -> bool:
+        return self.stop_reason == "converged"
+
+    def _stop(self, reason: str) -> bool:
+        """End the run with ``reason``; False, for ``return self._stop(...)`` in ``step``."""
+        self.stop_reason = reason
+        return False
 
 
 class LatencyLine:
@@ -93,7 +120,7 @@ class LatencyLine:
         ]
 
 
-class ServoLoop:
+class ServoLoop(RunState):
     """An eye-in-hand point-feature servo loop; ``step()`` for the UI, ``run()`` headless.
 
     ``T_ee_cam_estimated`` is the hand-eye pose the controller believes; the device resolves
@@ -124,28 +151,11 @@ class ServoLoop:
         self.recorder.meta.setdefault("tolerance_px", self.tolerance_px)
         self._view: ServoView | None = None
 
-    # --- state the UI binds to ---------------------------------------------------------
-    @property
-    def t(self) -> float:
-        """Time of the next sample [s]."""
-        return self.k * self.settings.period
-
-    @property
-    def stopped(self) -> bool:
-        return self.stop_reason is not None
-
-    @property
-    def converged(self) -> bool:
-        return self.stop_reason == "converged"
-
+    # --- state the UI binds to (t, stopped, converged: RunState) ----------------------
     @property
     def tolerance_px(self) -> float:
         """The convergence threshold in force [px] (see LoopSettings.effective_tolerance)."""
         return self.settings.effective_tolerance(2 * self.scene.points_target.shape[0])
-
-    def _stop(self, reason: str) -> bool:
-        self.stop_reason = reason
-        return False
 
     # --- one tick ----------------------------------------------------------------------
     def step(self) -> bool:

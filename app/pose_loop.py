@@ -33,7 +33,7 @@ import numpy as np
 from app import geometry as geo
 from app.camera import Camera, Intrinsics, Projection
 from app.control import pbvs_pose
-from app.loop import RUNAWAY_DEPTH_M, RUNAWAY_SPEED, LatencyLine, LoopSettings
+from app.loop import RUNAWAY_DEPTH_M, RUNAWAY_SPEED, LatencyLine, LoopSettings, RunState
 from app.robot import Device
 from app.scene import square_target
 from app.trace import Trace, TraceRecorder
@@ -319,7 +319,7 @@ class PoseTrace(Trace):
         return out
 
 
-class PoseServoLoop:
+class PoseServoLoop(RunState):
     """A pose-based servo loop; ``step()`` for the UI, ``run()`` headless (see the module doc).
 
     ``setup`` is one of :data:`SETUPS`. ``draw(loop) -> View`` makes what the browser shows.
@@ -359,18 +359,6 @@ class PoseServoLoop:
 
     # --- state the UI binds to ---------------------------------------------------------
     @property
-    def t(self) -> float:
-        return self.k * self.settings.period
-
-    @property
-    def stopped(self) -> bool:
-        return self.stop_reason is not None
-
-    @property
-    def converged(self) -> bool:
-        return self.stop_reason == "converged"
-
-    @property
     def observes_ee(self) -> bool:
         return self.setup == ECL
 
@@ -380,10 +368,6 @@ class PoseServoLoop:
             return self.pose.T_mount
         s = self.scene
         return s.device.T_ee_cam if s.eye_in_hand else s.T_world_cam_fixed
-
-    def _stop(self, reason: str) -> bool:
-        self.stop_reason = reason
-        return False
 
     def _used(self, obs: PoseObservation) -> list[tuple[str, Projection]]:
         used = [("target", obs.target)]

@@ -15,13 +15,13 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from app.loop import LoopSettings
+from app.loop import LoopSettings, RunState
 from app.view import View
 
 __all__ = ["SceneLoop"]
 
 
-class SceneLoop:
+class SceneLoop(RunState):
     """A lesson's scene in time. ``params``: the lesson's parameter values (kept up to date)."""
 
     def __init__(
@@ -50,21 +50,9 @@ class SceneLoop:
         """Whether time changes the scene (else the browser shows no run controls)."""
         return self.advance is not None
 
-    @property
-    def t(self) -> float:
-        return self.k * self.settings.period
-
-    @property
-    def stopped(self) -> bool:
-        return self.stop_reason is not None
-
-    @property
-    def converged(self) -> bool:
-        return self.stop_reason == "converged"
-
     def stop(self, reason: str) -> None:
         """End the run (e.g. "converged", or why it cannot go on)."""
-        self.stop_reason = reason
+        self._stop(reason)
 
     def step(self) -> bool:
         """Advance one period; False once stopped."""

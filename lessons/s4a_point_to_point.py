@@ -14,6 +14,7 @@ Panda with its believed model), the calibration-error parameters and the camera 
 
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass, field
 
 import cv2
@@ -145,7 +146,7 @@ class Sample:
     decaying_mm: float | None = None  # what E0 exp(-k t) follows (default: error_mm)
 
 
-class Station:
+class Station(abc.ABC):
     """One run of a point-feature task on the Panda, the believed model beside the true one.
 
     Subclasses give :meth:`sense` (camera sample -> :class:`Sample`); this class holds the
@@ -185,8 +186,9 @@ class Station:
         """Whether a motion is added to the law's (then the run does not stop at the goal)."""
         return False
 
+    @abc.abstractmethod
     def sense(self) -> Sample:
-        raise NotImplementedError
+        """Take the camera sample of this task."""
 
     def settled(self, sample: Sample) -> bool:
         return sample.error_mm < self.params["tolerance_mm"]
@@ -228,8 +230,9 @@ class Station:
         self.limited = self.arm.apply(s.screw, s.T_ee_frame, dt).limited
         self.reference_mm *= float(np.exp(-self.rate() * dt))
 
+    @abc.abstractmethod
     def tool_world(self) -> np.ndarray:
-        raise NotImplementedError
+        """Where the tool point(s) truly are [m], world frame."""
 
     def column(self, name: str) -> np.ndarray:
         return np.array([r[name] for r in self.rows], dtype=float)

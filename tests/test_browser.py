@@ -160,4 +160,6 @@ def test_every_lesson_opens_in_the_browser(playwright, tmp_path_factory) -> None
     finally:
         context.close()
         course.stop()
+    taken = sorted(path.stem for path in shots.glob("*.png"))
+    assert taken == sorted(lessons), f"screenshots of {taken}, lessons {sorted(lessons)}"
     print(f"lesson screenshots in {shots}")
