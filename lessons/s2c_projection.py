@@ -568,27 +568,22 @@ def _plots(a: Analysis) -> list[Plot]:
 # --- the loop ----------------------------------------------------------------------------
 
 
-def _advance(loop: SceneLoop, dt: float) -> None:
-    m = analysis(loop).metrics()
-    loop.record(**{k: v for k, v in m.items()})
-
-
 def build(params) -> SceneLoop:
-    """A scene the student changes: nothing moves by itself; each tick records the errors."""
+    """A scene the student changes: nothing moves by itself (no run controls)."""
     loop = SceneLoop(
         params,
         draw,
-        _advance,
         period=0.1,
-        max_steps=1_000_000,
         metrics=lambda lp: analysis(lp).metrics(),
     )
+    configure(loop, params)
     return loop
 
 
 def configure(loop: SceneLoop, params) -> None:
-    """Every parameter is live: the next view uses the new values."""
+    """Every parameter is live: the next view uses the new values (and the record gets a row)."""
     loop.params = dict(params)
+    loop.record(**analysis(loop).metrics())
 
 
 # --- guided steps ------------------------------------------------------------------------

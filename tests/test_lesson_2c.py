@@ -93,7 +93,11 @@ def test_a_live_change_redraws_and_an_unchanged_setting_is_cached() -> None:
     second = loop.view()
     assert second is not first
     assert loop.metrics()["ortho_rms_px"] < 0.2 * LESSON.run().metrics()["ortho_rms_px"]
-    assert [row["depth_ratio"] for row in loop.rows] == [pytest.approx(0.4 / 3.0)]
+    # one row per setting: the start (distance 1 m), then the change
+    assert [row["depth_ratio"] for row in loop.rows] == [
+        pytest.approx(0.4 / 1.0),
+        pytest.approx(0.4 / 3.0),
+    ]
 
 
 def test_a_box_reaching_the_camera_is_shown_not_raised() -> None:
