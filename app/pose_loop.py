@@ -275,8 +275,9 @@ class PoseTrace(Trace):
     def _columns(self) -> list[tuple[str, np.ndarray]]:
         cols = super()._columns()
         n = len(self)
-        for name in self.EXTRA:
-            arr = getattr(self, name).reshape(n, -1)
+        for name in self.EXTRA:  # widths named: an empty run has no shape to infer them from
+            width = 16 if name.startswith("T_") else 6
+            arr = np.asarray(getattr(self, name), dtype=float).reshape(n, width)
             cols += [(f"{name}_{i}", arr[:, i]) for i in range(arr.shape[1])]
         return cols
 

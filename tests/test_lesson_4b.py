@@ -114,3 +114,10 @@ def test_guided_steps_are_reachable() -> None:
         loop = LESSON.build(params)
         loop.run()
         assert step.done is not None and step.done(loop, params), step.title
+
+
+def test_the_csv_of_a_run_without_samples_can_be_downloaded() -> None:
+    """The browser's Download before the first step (it used to fail on empty extra columns)."""
+    loop = LESSON.build(LESSON.defaults())
+    header = [line for line in loop.csv().splitlines() if not line.startswith("#")][0]
+    assert header.startswith("t,") and "T_world_ee_15" in header and "velocity_ee_5" in header
