@@ -1,0 +1,153 @@
+"""Lesson 5f-ibvs-vs-pbvs beyond its checks: one start, one goal, both loops, guided steps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app import geometry as geo
+from app.lesson import get_lesson
+
+LESSON = get_lesson("5f-ibvs-vs-pbvs")
+
+
+def _pair(**over):
+    return LESSON.build(LESSON.resolve(over))
+
+
+def _true_T_cam_target(loop) -> np.ndarray:
+    return geo.inverse(loop.scene.device.T_world_cam()) @ loop.scene.T_world_target
+
+
+@pytest.mark.parametrize("robot", ["ideal", "panda"])
+def test_both_runs_start_at_the_same_pose_with_the_same_goal(robot) -> None:
+    from lessons.s5f_ibvs_vs_pbvs import goal_T_cam_target
+
+    pair = _pair(robot=robot)
+    start = geo.parse_pose(LESSON.defaults()["start"])
+    for loop in pair.loops:
+        np.testing.assert_allclose(_true_T_cam_target(loop), start, atol=1e-12)
+    ibvs_goal, pbvs_goal = goal_T_cam_target(pair)
+    np.testing.assert_allclose(pbvs_goal, ibvs_goal, atol=1e-12)
+    # PBVS's e* shows the hand camera IBVS's goal image.
+    ibvs = pair.first
+    seen = ibvs.scene.camera.project(geo.transform_points(pbvs_goal, ibvs.scene.points_target))
+    np.testing.assert_allclose(seen.px, ibvs.controller.desired_px, atol=1e-9)
+
+
+def test_one_step_steps_both_and_the_pair_stops_when_both_have() -> None:
+    pair = _pair(max_steps=30)
+    assert pair.step() and pair.first.k == pair.second.k == 1 and pair.stop_reason is None
+    while pair.step():
+        pass
+    assert pair.first.k == pair.second.k == 30
+    assert pair.stopped and not pair.converged
+    assert pair.stop_reason.startswith("IBVS: max_steps") and "PBVS: max_steps" in pair.stop_reason
+
+
+def test_the_error_sliders_act_on_both_laws_live() -> None:
+    pair = _pair()
+    params = LESSON.resolve({"focal_error": 0.1, "hand_eye_error_mm": 4.0, "gain": 2.0})
+    LESSON.configure(pair, params)
+    ibvs, pbvs = pair.loops
+    f_true = ibvs.scene.camera.intrinsics.focal_m
+    assert ibvs.controller.settings.gain == 2.0 and pbvs.pose.k1 == pbvs.pose.k2 == 2.0
+    for believed in (ibvs.recorder.meta["intrinsics_estimated"], pbvs.pose.intrinsics.as_dict()):
+        assert believed["focal_m"] == pytest.approx(1.1 * f_true)
+    for T_true, T_hat in ((ibvs.scene.device.T_ee_cam, ibvs.T_ee_cam_estimated),
+                          (pbvs.scene.device.T_ee_cam, pbvs.T_mount_believed())):  # fmt: skip
+        assert 1e3 * np.linalg.norm(T_true[:3, 3] - T_hat[:3, 3]) == pytest.approx(4.0)
+
+
+def test_view_draws_both_cameras_paths_and_one_image() -> None:
+    pair = _pair()
+    for _ in range(20):
+        pair.step()
+    view = pair.view()
+    assert {"camera", "PBVS camera"} <= {c.name for c in view.cameras}
+    assert {"camera path", "PBVS camera path", "IBVS hand path", "PBVS hand path"} == {
+        line.name for line in view.lines
+    }
+    assert len(view.images) == 1 and view.images[0].image_rgb.shape == (480, 640, 3)
+    assert all(len(s[1]) == len(p.x) for p in view.plots for s in p.series)
+    # The purple PBVS trails are in the image.
+    purple = np.all(view.images[0].image_rgb == np.array([150, 90, 220], np.uint8), axis=2)
+    assert purple.sum() > 20
+
+
+def test_a_start_out_of_view_is_shown_not_raised() -> None:
+    pair = _pair(start="0.6,0,0.8,0,0,0")
+    assert not pair.step() and pair.stopped
+    assert "left the image" in pair.stop_reason
+    assert pair.view().images[0].image_rgb.shape == (480, 640, 3)
+
+
+def test_csv_and_headless_record(tmp_path) -> None:
+    pair = _pair()
+    assert pair.csv() == "# IBVS\n# PBVS\n"  # before the first sample
+    pair.step()
+    csv = pair.csv()
+    assert csv.startswith("# IBVS\n") and "\n# PBVS\n" in csv and len(csv.splitlines()) > 6
+    trace = _pair(max_steps=5).run()
+    assert trace.metrics()["IBVS steps"] == trace.metrics()["PBVS steps"] == 5
+    assert trace.save(tmp_path / "run.csv").read_text().count("\n# PBVS\n") == 1
+    with np.load(trace.save(tmp_path / "run.npz")) as npz:
+        assert npz["IBVS/t"].shape == npz["PBVS/t"].shape == (5,)
+    with pytest.raises(ValueError, match="npz or .csv"):
+        trace.save(tmp_path / "run.txt")
+
+
+def test_interpolated_reference_tracks_a_straight_feature_trajectory() -> None:
+    from lessons.s5f_ibvs_vs_pbvs import peak_speeds
+
+    plain, tracked = _pair(), _pair(reference="interpolated", reference_time_s=8.0)
+    f_0 = tracked.first.scene.observe().projection.px.reshape(-1)
+    plain.run()
+    trace = tracked.first.run()
+    f_star = plain.first.controller.desired_px.reshape(-1)
+    # f_d(t_k) = f_0 + min(t_k / 8 s, 1) (f* - f_0), sample by sample
+    s = np.minimum(trace.t / 8.0, 1.0)[:, None]
+    np.testing.assert_allclose(trace.features_desired_px, f_0 + s * (f_star - f_0), atol=1e-9)
+    assert trace.stop_reason == "converged" and trace.t[-1] >= 8.0
+    assert trace.metrics()["final_position_error_mm"] < 1.0
+    v_plain, w_plain = peak_speeds(plain.first)
+    v_tracked, w_tracked = peak_speeds(tracked.first)
+    assert v_tracked < 0.7 * v_plain and w_tracked < 0.5 * w_plain
+
+
+# --- guided steps: doing what each says makes its condition true --------------------------
+
+
+def _done_after(index: int, **over) -> bool:
+    params = LESSON.resolve(over)
+    pair = LESSON.build(params)
+    step = LESSON.steps[index]
+    assert not step.done(pair, params)
+    while pair.step():
+        if step.done(pair, params):
+            return True
+    return step.done(pair, params)
+
+
+def test_step_1_play() -> None:
+    assert _done_after(0)
+
+
+def test_step_2_both_converge() -> None:
+    assert _done_after(1)
+
+
+def test_step_3_mount_error() -> None:
+    assert _done_after(2, hand_eye_error_mm=10.0, hand_eye_error_deg=2.0)
+
+
+def test_step_4_focal_error() -> None:
+    assert _done_after(3, focal_error=0.2)
+
+
+def test_step_5_fixed_depth() -> None:
+    assert _done_after(4, depth="fixed", depth_value=2.0)
+
+
+def test_step_6_feature_trajectory() -> None:
+    assert _done_after(5, reference="interpolated", reference_time_s=8.0)
