@@ -391,7 +391,7 @@ def eol_offset_mm(task: PointTask) -> float:
 
 @functools.cache
 def diagram_rgb(key: str) -> np.ndarray:
-    """A diagram of ``assets/`` as RGB (a placeholder that says so if the file is missing)."""
+    """A diagram of ``assets/`` as RGB (or, if the file is missing, an image that says so)."""
     image = cv2.imread(str(ASSETS / DIAGRAMS[key]), cv2.IMREAD_COLOR)
     if image is None:
         image = np.full((420, 960, 3), 255, np.uint8)
