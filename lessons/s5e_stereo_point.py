@@ -1,0 +1,332 @@
+"""Lesson 5e-stereo-point: two fixed cameras servo a point to a point (tutorial V-E-1, eq 56).
+
+A point on the tool, moved by an ideal Cartesian motion (its velocity in the base frame), is
+seen by a verging stereo rig. Each camera's point Jacobian (47), carried into the base frame
+by the screw transformation of that camera, stacks into the 4x6 Jacobian of the error (56),
+e_pp = f - f_d: rank 3, since a point has three degrees of freedom. The law
+u = -K J^+ e_pp = K J^+ (f_d - f) drives the point to its goal with all four coordinates or
+with three (one v dropped): the fourth is redundant, tied to the others by the epipolar
+constraint.
+
+Image-plane coordinates (u, v) are metres (focal ``lambda``); pixels only in the images.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from app import geometry as geo
+from app.features import jacobian_point_motion
+from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
+from app.render_grid import draw_marks
+from app.scene_loop import SceneLoop
+from app.stereo_rig import StereoRig
+from app.view import Frame, Plot, PointSet, Polyline, View
+
+ID = "5e-stereo-point"
+RIG_CENTRE = (1.3, 0.0, 0.8)  # [m] world
+LOOKS_AT = (0.5, 0.0, 0.45)  # [m]
+BASELINE_M = 0.4
+START = np.array([0.42, 0.12, 0.55])  # [m] the tool point's start
+TOLERANCE_M = 1e-4  # converged when the 3D error is below 0.1 mm
+TRAIL = 300
+FEATURES = {"all 4": [0, 1, 2, 3], "drop one v": [0, 1, 2]}  # rows of [u1, v1, u2, v2]
+GOAL_RED, CURRENT_GREEN, EPI_BLUE = (220, 40, 40), (20, 160, 60), (60, 90, 230)
+
+PARAMS = (
+    Param("features", "choice", "all 4", "the image coordinates the law uses: u1, v1, u2, v2 "
+          "or only u1, v1, u2 (camera 2's v dropped)", choices=tuple(FEATURES)),
+    Param("gain", "float", 2.0, "the gain K of u = K J^+ (f_d - f)", "1/s", 0.1, 10.0, 0.1),
+    *(Param(f"goal_{a}", "float", d, f"the goal point's {a} in the base", "m", lo, hi, 0.01,
+            live=False, group="goal point")
+      for a, d, lo, hi in (("x", 0.55, 0.3, 0.8), ("y", -0.08, -0.3, 0.3),
+                           ("z", 0.38, 0.2, 0.7))),
+)  # fmt: skip
+
+EQUATIONS = (
+    Equation("47", r"\dot f_i = J_i \begin{bmatrix} T \\ \Omega \end{bmatrix}", "camera i's "
+             "point Jacobian, screw in camera i's frame"),
+    Equation("56", r"e_{pp}(f) = f - f_d, \quad f = \begin{bmatrix} u^l & v^l & u^r & v^r "
+             r"\end{bmatrix}^T", "the stacked error: camera 1 is the left (l), camera 2 the "
+             "right (r)"),
+    Equation("V-E-1", r"J = \begin{bmatrix} J_1 M_1 \\ J_2 M_2 \end{bmatrix}", "(47) stacked "
+             "in the base frame: M_i, the screw transformation base to camera i; 4x6 of rank 3"),
+    Equation("V-E", r"u = -K J^{+} e_{pp}(f)", "the resolved-rate law on the stacked features"),
+    Equation("epipolar", r"x_r^T E x_l = 0, \quad E = sk(t) R", "R, t: camera 1 in camera 2; "
+             "x = [u/λ, v/λ, 1]"),
+)  # fmt: skip
+
+
+# --- the model -------------------------------------------------------------------------------
+def make_rig() -> StereoRig:
+    return StereoRig.verging(RIG_CENTRE, LOOKS_AT, BASELINE_M)
+
+
+def image_points(rig: StereoRig, P_world: np.ndarray) -> np.ndarray:
+    """f = [u1, v1, u2, v2] [m]: the point's true image-plane coordinates in both cameras."""
+    return np.concatenate([cam.believed_uv(cam.measure(P_world[None])[0]) for cam in rig.cameras])
+
+
+def stacked_jacobian(rig: StereoRig, P_world: np.ndarray) -> np.ndarray:
+    """The 4x6 Jacobian of V-E-1, (47) stacked: f_dot = J r_dot, r_dot the tool's screw in
+    the base frame.
+
+    Each camera's (47) takes the screw in its own frame; M_i = adjoint(T_cam_world) carries a
+    base-frame screw there (Section II-B). Depths come from the triangulated point (36).
+    """
+    px = rig.measure(P_world[None])
+    P_est = rig.triangulate(px).points_a[0]
+    f = np.concatenate([cam.believed_uv(q[0]) for cam, q in zip(rig.cameras, px, strict=True)])
+    rows = []
+    for cam, uv in zip(rig.cameras, f.reshape(2, 2), strict=True):
+        depth = geo.transform_points(cam.T_cam_world, P_est[None])[0, 2]
+        J = jacobian_point_motion(uv, [depth], cam.intrinsics.focal_m)
+        rows.append(J @ geo.adjoint(cam.T_cam_world))
+    return np.vstack(rows)
+
+
+def essential(rig: StereoRig) -> np.ndarray:
+    """E = sk(t) R with (R, t) = T_cam2_cam1, so that x2^T E x1 = 0 (normalised x)."""
+    T21 = rig[1].T_cam_world @ rig[0].T_world_cam
+    return geo.skew(T21[:3, 3]) @ T21[:3, :3]
+
+
+def epipolar_residual(rig: StereoRig, f: np.ndarray) -> float:
+    """x2^T E x1 for the pair f = [u1, v1, u2, v2] [m], x_i = [u_i/lambda, v_i/lambda, 1]
+    [m, as t]: zero exactly when the two rays meet."""
+    x1 = np.append(f[:2] / rig[0].intrinsics.focal_m, 1.0)
+    x2 = np.append(f[2:] / rig[1].intrinsics.focal_m, 1.0)
+    return float(x2 @ essential(rig) @ x1)
+
+
+def control(rig: StereoRig, P_world, f_goal, gain: float, features: str) -> np.ndarray:
+    """V-E: the point's velocity [m/s] u = K J^+ (f_d - f) on the chosen rows of J (4x3)."""
+    rows = FEATURES[features]
+    J3 = stacked_jacobian(rig, P_world)[:, :3][rows]
+    e = (f_goal - image_points(rig, P_world))[rows]
+    return gain * np.linalg.pinv(J3) @ e
+
+
+# --- the loop --------------------------------------------------------------------------------
+def _goal(params) -> np.ndarray:
+    return np.array([params["goal_x"], params["goal_y"], params["goal_z"]], dtype=float)
+
+
+def _advance(loop: SceneLoop, dt: float) -> None:
+    rig, P = loop.state["rig"], loop.state["P"]
+    if not np.all(np.isfinite(image_points(rig, P))):
+        loop.stop("the point left a camera's image")
+        return
+    u = control(rig, P, loop.state["f_goal"], loop.params["gain"], loop.params["features"])
+    loop.state["P"] = P = P + dt * u
+    f = image_points(rig, P)
+    err = float(np.linalg.norm(P - loop.state["goal"]))
+    loop.record(x=P[0], y=P[1], z=P[2], error_3d_m=err,
+                epipolar=epipolar_residual(rig, f) if np.all(np.isfinite(f)) else np.nan,
+                error_image_m=float(np.linalg.norm(loop.state["f_goal"] - f)))  # fmt: skip
+    if err < TOLERANCE_M:
+        loop.stop("converged")
+
+
+def _image(rig: StereoRig, i: int, f_now, f_goal, trail_world) -> np.ndarray:
+    """Camera i's picture: the goal (red ring), the point (green dot), its trail, and in
+    camera 2 the epipolar line of camera 1's measurement (blue)."""
+    cam = rig[i]
+    w, h = cam.intrinsics.resolution_px
+    img = np.full((h, w, 3), 245, np.uint8)
+    if i == 1 and np.all(np.isfinite(f_now[:2])):
+        K1, K2 = rig[0].intrinsics.K, cam.intrinsics.K
+        F = np.linalg.inv(K2).T @ essential(rig) @ np.linalg.inv(K1)
+        a, b, c = F @ np.append(rig[0].intrinsics.image_to_px(f_now[:2]), 1.0)
+        if abs(b) > 1e-12:
+            y0, y1 = -c / b, -(a * w + c) / b
+            if np.isfinite(y0) and np.isfinite(y1) and max(abs(y0), abs(y1)) < 1e5:
+                cv2.line(img, (0, int(y0)), (w, int(y1)), EPI_BLUE, 1, cv2.LINE_AA)
+    if len(trail_world) > 1:
+        px = cam.measure(trail_world)
+        px = px[np.all(np.isfinite(px), axis=1)]
+        if len(px) > 1:
+            cv2.polylines(img, [np.round(px).astype(np.int32)], False, (120, 200, 140), 1)
+    q = slice(2 * i, 2 * i + 2)
+    draw_marks(img, cam.intrinsics.image_to_px(f_goal[q])[None], GOAL_RED, "ring", 8.0)
+    draw_marks(img, cam.intrinsics.image_to_px(f_now[q])[None], CURRENT_GREEN, "dot", 5.0)
+    return img
+
+
+def _table(M: np.ndarray) -> str:
+    header = "|" + " |" * M.shape[1] + "\n|" + "---|" * M.shape[1]
+    rows = ["| " + " | ".join(f"{x:+.4f}" for x in row) + " |" for row in M]
+    return "\n".join([header, *rows])
+
+
+def _draw(loop: SceneLoop) -> View:
+    rig, P, goal = loop.state["rig"], loop.state["P"], loop.state["goal"]
+    f, f_goal = image_points(rig, P), loop.state["f_goal"]
+    trail = np.array([[r["x"], r["y"], r["z"]] for r in loop.rows[-TRAIL:]]).reshape(-1, 3)
+    trail = np.vstack([loop.state["start"][None], trail])
+    images = [_image(rig, i, f, f_goal, trail) for i in range(2)]
+    frusta, panels = rig.views(
+        images,
+        [
+            "camera 1: goal (red ring), point (green)",
+            "camera 2: with camera 1's epipolar line (blue)",
+        ],
+    )
+    err = float(np.linalg.norm(P - goal))
+    if np.all(np.isfinite(f)):
+        J6 = stacked_jacobian(rig, P)
+        s6 = np.linalg.svd(J6, compute_uv=False)
+        s3 = np.linalg.svd(J6[:, :3][FEATURES[loop.params["features"]]], compute_uv=False)
+        fmt = lambda s: ", ".join(f"{x:.3e}" for x in s)  # noqa: E731
+        readout = (
+            f"**the stacked Jacobian** (47 stacked), 4x6, base frame [u, v in m]:\n\n"
+            f"{_table(J6)}\n\n"
+            f"singular values: {fmt(s6)} — rank {int(np.sum(s6 > 1e-9 * s6[0]))}\n\n"
+            f"the law's {'4' if loop.params['features'] == 'all 4' else '3'}x3 translation "
+            f"block: singular values {fmt(s3)}\n\n"
+            f"**epipolar residual** x2ᵀ E x1 of the measured pair: "
+            f"{epipolar_residual(rig, f):+.2e}\n\n"
+            f"image error |f_d − f| = {np.linalg.norm(f_goal - f) * 1e6:.1f} µm, "
+            f"3D error = {err * 1e3:.3f} mm"
+        )
+    else:
+        readout = "**the point is outside a camera's image**: the stacked Jacobian is undefined."
+    t = np.array([r["t"] for r in loop.rows])
+    plots = [
+        Plot(
+            "3D error [mm] (log)",
+            t,
+            (("|P − P_goal|", np.array([max(r["error_3d_m"] * 1e3, 1e-9) for r in loop.rows])),),
+            log_y=True,
+        )
+    ]
+    return View(
+        frames=[Frame("base", np.eye(4), 0.2, "0")],
+        cameras=frusta,
+        points=[PointSet("tool point", P[None], CURRENT_GREEN, 0.02),
+                PointSet("goal point", goal[None], GOAL_RED, 0.02)],
+        lines=[Polyline("trail", trail, CURRENT_GREEN)] if len(trail) > 1 else [],
+        images=panels,
+        plots=plots,
+        readout=readout,
+        metric=f"3D error {err * 1e3:.3f} mm · features {loop.params['features']}",
+    )  # fmt: skip
+
+
+def build(params) -> SceneLoop:
+    rig = make_rig()
+    goal = _goal(params)
+    f_goal = image_points(rig, goal)
+    if not np.all(np.isfinite(f_goal)):
+        raise ParamError(f"the goal point {goal.tolist()} m is outside a camera's image")
+    loop = SceneLoop(params, _draw, _advance, run_steps=300)
+    loop.state.update(rig=rig, P=START.copy(), start=START.copy(), goal=goal, f_goal=f_goal)
+    return loop
+
+
+def configure(loop: SceneLoop, params) -> None:
+    loop.params.update(params)
+
+
+# --- guided steps ----------------------------------------------------------------------------
+STEPS = (
+    Step(
+        "Four numbers for three",
+        "Two cameras each see the point at (u, v): four image coordinates for a point that "
+        "has only three degrees of freedom. The readout shows the stacked 4x6 Jacobian of "
+        "the error (56), e = f − f_d: three singular values are non-zero, three are at "
+        "rounding level — **rank 3**.",
+        "Press Play with features = all 4 and watch the point reach the red ring in both "
+        "images (the 3D error falls below 0.1 mm).",
+        lambda loop, p: p["features"] == "all 4" and loop.converged,
+    ),
+    Step(
+        "The epipolar line",
+        "The fourth coordinate is not free: camera 2 must see the point on the **epipolar "
+        "line** of camera 1's measurement (blue). x2ᵀ E x1 = 0, and the readout shows it "
+        "stays at rounding level all the way.",
+        "Set goal_z = 0.5 (m) and play: in camera 2 the green dot rides the blue line, which "
+        "turns as the point moves; when the point arrives, the red ring sits on it too.",
+        lambda loop, p: abs(p["goal_z"] - 0.38) > 1e-9 and loop.k > 10,
+    ),
+    Step(
+        "Drop one v",
+        "Since v2 follows from u1, v1, u2, a 3x3 law on those three alone is square and "
+        "invertible, and drives the point to the same goal.",
+        "Set features = drop one v and play: the point converges as before.",
+        lambda loop, p: p["features"] == "drop one v" and loop.converged,
+    ),
+)
+
+
+# --- checks ----------------------------------------------------------------------------------
+def check_rank() -> CheckResult:
+    """The 4x6 stacked Jacobian has rank 3, its 4x3 translation block rank 3, and J6 matches a
+    finite difference of the projections of the moved point."""
+    rig, rng = make_rig(), np.random.default_rng(5)
+    worst_ratio, worst_fd, min_s3 = 0.0, 0.0, np.inf
+    h = 1e-6
+    for _ in range(20):
+        P = START + rng.uniform(-0.1, 0.1, 3)
+        J6 = stacked_jacobian(rig, P)
+        s = np.linalg.svd(J6, compute_uv=False)
+        worst_ratio = max(worst_ratio, s[3] / s[2])
+        min_s3 = min(min_s3, np.linalg.svd(J6[:, :3], compute_uv=False)[2] / s[0])
+        xi = np.concatenate([rng.normal(size=3) * 0.1, rng.normal(size=3)])
+        moved = [geo.transform_points(geo.exp_screw(xi, d), P[None])[0] for d in (h, -h)]
+        fd = (image_points(rig, moved[0]) - image_points(rig, moved[1])) / (2 * h)
+        worst_fd = max(worst_fd, np.abs(J6 @ xi - fd).max() / np.abs(fd).max())
+    ok = worst_ratio < 1e-10 and min_s3 > 1e-3 and worst_fd < 1e-6
+    return CheckResult(ok, f"20 points: s4/s3 <= {worst_ratio:.1e}, 4x3 block s3/s1 >= "
+                           f"{min_s3:.1e}, J6 vs finite difference {worst_fd:.1e}")  # fmt: skip
+
+
+def check_epipolar() -> CheckResult:
+    """True projections satisfy x2^T E x1 = 0; a point moved along camera 2's v does not;
+    the servoed pair stays on the epipolar manifold."""
+    rig, rng = make_rig(), np.random.default_rng(6)
+    worst = max(abs(epipolar_residual(rig, image_points(rig, START + rng.uniform(-0.1, 0.1, 3))))
+                for _ in range(50))  # fmt: skip
+    off = image_points(rig, START) + np.array([0.0, 0.0, 0.0, 1e-4])  # 10 px off in v2
+    off_res = abs(epipolar_residual(rig, off))
+    runs = [build(LESSON.resolve({"features": k})).run() for k in FEATURES]
+    run = max(abs(r["epipolar"]) for loop in runs for r in loop.rows)
+    ok = worst < 1e-12 and run < 1e-12 and off_res > 1e-3
+    return CheckResult(ok, f"50 true pairs |x2ᵀEx1| <= {worst:.1e}, along both runs <= {run:.1e}"
+                           f"; 10 px off in v2: {off_res:.1e}")  # fmt: skip
+
+
+def check_converges() -> CheckResult:
+    parts, ok = [], True
+    for features in FEATURES:
+        loop = build(LESSON.resolve({"features": features})).run()
+        err = loop.rows[-1]["error_3d_m"]
+        ok &= loop.converged and err < TOLERANCE_M
+        parts.append(f"{features}: {err * 1e3:.4f} mm at t = {loop.t:.2f} s")
+    return CheckResult(ok, "; ".join(parts))
+
+
+CHECKS = (
+    Check("stacked-rank-3", "the stacked 4x6 Jacobian has rank 3 (three singular values at "
+          "rounding level), its 4x3 translation block rank 3", check_rank),
+    Check("epipolar", "true projections and the servoed pair satisfy the epipolar constraint",
+          check_epipolar),
+    Check("reduced-converges", "the full and the reduced (drop one v) controllers converge to "
+          "below 0.1 mm", check_converges),
+)  # fmt: skip
+
+LESSON = Lesson(
+    id=ID,
+    section="V-E-1",
+    title="Stereo point to point",
+    summary="Two fixed cameras see a point on the tool: the stacked 4x6 Jacobian has rank 3, "
+    "the epipolar constraint ties the four coordinates, and three of them suffice.",
+    equations=EQUATIONS,
+    params=PARAMS,
+    steps=STEPS,
+    build=build,
+    configure=configure,
+    checks=CHECKS,
+    viewpoint=((1.9, -1.3, 1.4), (0.6, 0.0, 0.5)),
+)

@@ -1,0 +1,74 @@
+"""Lesson 5e-stereo-point: each guided step can be done, and the stacked law is what (56) says."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app import geometry as geo
+from app.lesson import ParamError
+from lessons.s5e_stereo_point import (
+    LESSON,
+    START,
+    control,
+    epipolar_residual,
+    image_points,
+    make_rig,
+    stacked_jacobian,
+)
+
+TRY_THIS = [  # what each step asks, then how many samples to play
+    ({"features": "all 4"}, 300),
+    ({"goal_z": 0.5}, 20),
+    ({"features": "drop one v"}, 300),
+]
+
+
+@pytest.mark.parametrize("index", range(len(LESSON.steps)))
+def test_each_step_is_done_by_its_try_this(index) -> None:
+    step = LESSON.steps[index]
+    defaults = LESSON.defaults()
+    assert not step.done(LESSON.build(defaults), defaults)
+    change, samples = TRY_THIS[index]
+    params = LESSON.resolve({**defaults, **change})
+    loop = LESSON.build(params)
+    for _ in range(samples):
+        loop.step()
+    assert step.done(loop, params)
+
+
+def test_the_goal_sits_on_the_epipolar_line_of_camera_1() -> None:
+    """Step 2's claim: the moved goal's pair satisfies x2^T E x1 = 0."""
+    loop = LESSON.build(LESSON.resolve({"goal_z": 0.5}))
+    assert abs(epipolar_residual(loop.state["rig"], loop.state["f_goal"])) < 1e-12
+
+
+def test_full_screw_law_moves_the_point_as_the_translation_law() -> None:
+    """J6 = J3 A(P) (14): the point velocity A(P) J6^+ e equals J3^+ e."""
+    rig = make_rig()
+    P, goal = START, np.array([0.55, -0.08, 0.38])
+    J6 = stacked_jacobian(rig, P)
+    e = image_points(rig, goal) - image_points(rig, P)
+    np.testing.assert_allclose(J6, J6[:, :3] @ geo.A_of_point(P), atol=1e-15)
+    v_point = geo.A_of_point(P) @ np.linalg.pinv(J6) @ e
+    np.testing.assert_allclose(v_point, control(rig, P, image_points(rig, goal), 1.0, "all 4"),
+                               rtol=1e-9)  # fmt: skip
+
+
+def test_dropping_v2_leaves_a_square_invertible_law() -> None:
+    rig = make_rig()
+    J3 = stacked_jacobian(rig, START)[[0, 1, 2], :3]
+    assert np.linalg.cond(J3) < 1e3
+
+
+def test_a_goal_outside_the_images_is_a_clear_error() -> None:
+    with pytest.raises(ParamError, match="outside a camera's image"):
+        LESSON.build(LESSON.resolve({"goal_z": 0.7, "goal_x": 0.3, "goal_y": 0.3}))
+
+
+def test_a_point_outside_an_image_stops_the_run_and_is_shown() -> None:
+    loop = LESSON.build(LESSON.defaults())
+    loop.state["P"] = np.array([0.42, 1.5, 0.55])  # far to the side: out of both images
+    assert not loop.step()
+    assert "left a camera's image" in loop.stop_reason
+    assert "outside a camera's image" in loop.view().readout
