@@ -3,8 +3,9 @@
 It has the face the runner drives (``step``, ``k``, ``t``, ``settings.period``, ``stopped``,
 ``converged``, ``stop_reason``, ``view``, ``csv``), like :class:`~app.loop.ServoLoop`. The
 lesson gives ``draw(loop) -> View`` and, if its scene moves with time, ``advance(loop, dt)``;
-``configure`` changes ``loop.params`` (live parameters act at the next view). Whatever the
-lesson records with :meth:`SceneLoop.record` is the run's CSV.
+``configure`` changes ``loop.params`` (live parameters act at the next view); a static scene
+may give ``measure(loop) -> dict``, recorded at the start and after every change (and its
+headless metrics). Whatever is recorded with :meth:`SceneLoop.record` is the run's CSV.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class SceneLoop(RunState):
         max_steps: int = 100_000,
         run_steps: int = 1,
         metrics: Callable[[SceneLoop], dict] | None = None,
+        measure: Callable[[SceneLoop], dict] | None = None,
     ):
         self.params = dict(params)
         self.draw = draw
@@ -44,11 +46,21 @@ class SceneLoop(RunState):
         self.rows: list[dict[str, float]] = []
         self.k = 0
         self.stop_reason: str | None = None
+        self._measure = measure  # numbers of the current setting: a record row per change
+        if measure is not None:
+            self._metrics = self._metrics or measure
+            self.record(**measure(self))
 
     @property
     def animated(self) -> bool:
         """Whether time changes the scene (else the browser shows no run controls)."""
         return self.advance is not None
+
+    def configure(self, params: Mapping[str, Any]) -> None:
+        """New parameter values (live: the next view uses them); with ``measure``, a row."""
+        self.params.update(params)
+        if self._measure is not None:
+            self.record(**self._measure(self))
 
     def stop(self, reason: str) -> None:
         """End the run (e.g. "converged", or why it cannot go on)."""

@@ -568,29 +568,22 @@ def _plots(a: Analysis) -> list[Plot]:
 # --- the loop ----------------------------------------------------------------------------
 
 
+def _m(loop) -> dict:
+    """The numbers of the current setting (the record's row, the headless metrics)."""
+    return analysis(loop).metrics()
+
+
 def build(params) -> SceneLoop:
     """A scene the student changes: nothing moves by itself (no run controls)."""
-    loop = SceneLoop(
-        params,
-        draw,
-        period=0.1,
-        metrics=lambda lp: analysis(lp).metrics(),
-    )
-    configure(loop, params)
-    return loop
+    return SceneLoop(params, draw, period=0.1, measure=_m)
 
 
 def configure(loop: SceneLoop, params) -> None:
-    """Every parameter is live: the next view uses the new values (and the record gets a row)."""
-    loop.params = dict(params)
-    loop.record(**analysis(loop).metrics())
+    """Every parameter is live: the next view uses the new values."""
+    loop.configure(params)
 
 
 # --- guided steps ------------------------------------------------------------------------
-
-
-def _m(loop) -> dict:
-    return analysis(loop).metrics()
 
 
 STEPS = (
