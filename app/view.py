@@ -23,6 +23,7 @@ __all__ = [
     "Polyline",
     "TexturedPlane",
     "View",
+    "markdown_matrix",
 ]
 
 Color = tuple[int, int, int]
@@ -129,3 +130,11 @@ class View:
     plots: list[Plot] = field(default_factory=list)
     readout: str = ""  # markdown made by the lesson from numbers (never from user text)
     metric: str = ""  # the number that says how the run goes, for the status line
+
+
+def markdown_matrix(M: np.ndarray, digits: int = 3) -> str:
+    """A readout table of the numbers of ``M`` (signed, ``digits`` decimals, no header text)."""
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    header = "|" + " |" * M.shape[1] + "\n|" + "---|" * M.shape[1]
+    rows = ["| " + " | ".join(f"{x:+.{digits}f}" for x in row) + " |" for row in M]
+    return "\n".join([header, *rows])

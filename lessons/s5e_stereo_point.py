@@ -22,7 +22,7 @@ from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, 
 from app.render_grid import draw_marks
 from app.scene_loop import SceneLoop
 from app.stereo_rig import StereoRig
-from app.view import Frame, Plot, PointSet, Polyline, View
+from app.view import Frame, Plot, PointSet, Polyline, View, markdown_matrix
 
 ID = "5e-stereo-point"
 RIG_CENTRE = (1.3, 0.0, 0.8)  # [m] world
@@ -154,12 +154,6 @@ def _image(rig: StereoRig, i: int, f_now, f_goal, trail_world) -> np.ndarray:
     return img
 
 
-def _table(M: np.ndarray) -> str:
-    header = "|" + " |" * M.shape[1] + "\n|" + "---|" * M.shape[1]
-    rows = ["| " + " | ".join(f"{x:+.4f}" for x in row) + " |" for row in M]
-    return "\n".join([header, *rows])
-
-
 def _draw(loop: SceneLoop) -> View:
     rig, P, goal = loop.state["rig"], loop.state["P"], loop.state["goal"]
     f, f_goal = image_points(rig, P), loop.state["f_goal"]
@@ -181,7 +175,7 @@ def _draw(loop: SceneLoop) -> View:
         fmt = lambda s: ", ".join(f"{x:.3e}" for x in s)  # noqa: E731
         readout = (
             f"**the stacked Jacobian** (47 stacked), 4x6, base frame [u, v in m]:\n\n"
-            f"{_table(J6)}\n\n"
+            f"{markdown_matrix(J6, 4)}\n\n"
             f"singular values: {fmt(s6)} — rank {int(np.sum(s6 > 1e-9 * s6[0]))}\n\n"
             f"the law's {'4' if loop.params['features'] == 'all 4' else '3'}x3 translation "
             f"block: singular values {fmt(s3)}\n\n"
