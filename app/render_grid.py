@@ -24,8 +24,9 @@ import cv2
 import numpy as np
 
 from app.camera import Intrinsics
+from app.image_marks import draw_marks  # noqa: F401 (its old home; callers move)
 
-__all__ = ["Chessboard", "GridRenderer", "draw_marks"]
+__all__ = ["Chessboard", "GridRenderer", "draw_marks"]  # draw_marks: app.image_marks
 
 WALL = 80  # grey level behind the board
 DARK, LIGHT = 25, 235  # grey levels of the squares
@@ -188,35 +189,3 @@ class GridRenderer:
         x0, y0 = (side_px - tw) // 2, (side_px - th) // 2
         out[y0 : y0 + th, x0 : x0 + tw] = sheet
         return np.ascontiguousarray(np.repeat(out[:, :, None], 3, axis=2)), side_m
-
-
-SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
-SUB = 1 << SHIFT
-
-
-def draw_marks(
-    image_bgr: np.ndarray,
-    points_px: np.ndarray,
-    color: tuple[int, int, int],
-    style: str = "dot",
-    size_px: float = 3.0,
-) -> None:
-    """Marks at ``points_px`` (N,2) on ``image_bgr``, in place: "dot", "ring" or "cross".
-
-    Non-finite points and points far outside the image are skipped.
-    """
-    h, w = image_bgr.shape[:2]
-    r = int(round(size_px * SUB))
-    for x, y in np.asarray(points_px, dtype=float).reshape(-1, 2):
-        if not (np.isfinite(x) and np.isfinite(y)) or not (-w < x < 2 * w and -h < y < 2 * h):
-            continue
-        c = (int(round(x * SUB)), int(round(y * SUB)))
-        if style == "dot":
-            cv2.circle(image_bgr, c, r, color, -1, cv2.LINE_AA, SHIFT)
-        elif style == "ring":
-            cv2.circle(image_bgr, c, r, color, 1, cv2.LINE_AA, SHIFT)
-        else:
-            cv2.line(image_bgr, (c[0] - r, c[1] - r), (c[0] + r, c[1] + r), color, 1,
-                     cv2.LINE_AA, SHIFT)  # fmt: skip
-            cv2.line(image_bgr, (c[0] - r, c[1] + r), (c[0] + r, c[1] - r), color, 1,
-                     cv2.LINE_AA, SHIFT)  # fmt: skip

@@ -70,6 +70,15 @@ class RigCamera:
     def T_cam_world(self) -> np.ndarray:
         return geo.inverse(self.T_world_cam)
 
+    @property
+    def T_cam_world_believed(self) -> np.ndarray:
+        return geo.inverse(self.T_world_cam_believed)
+
+    @property
+    def centre_world(self) -> np.ndarray:
+        """The true optical centre [m]."""
+        return self.T_world_cam[:3, 3].copy()
+
     def project(self, P_world: np.ndarray) -> Projection:
         """The true projection of world points (N,3)."""
         return Camera(self.intrinsics).project(geo.transform_points(self.T_cam_world, P_world))
@@ -152,6 +161,18 @@ class StereoRig:
         """Every camera's measured pixels (N,2) of the world points (see RigCamera.measure)."""
         rng = rng or np.random.default_rng()
         return [cam.measure(P_world, noise_px, rng) for cam in self.cameras]
+
+    def essential(self, i: int = 0, j: int = 1) -> np.ndarray:
+        """E = sk(t) R with (R, t) = T_cam_j_cam_i (true poses): ``x_j^T E x_i = 0`` for the
+        normalised images ``x = [u / lambda, v / lambda, 1]`` of one point (epipolar)."""
+        T_ji = self[j].T_cam_world @ self[i].T_world_cam
+        return geo.skew(T_ji[:3, 3]) @ T_ji[:3, :3]
+
+    def fundamental(self, i: int = 0, j: int = 1) -> np.ndarray:
+        """F = K_j^-T E K_i^-1 (true cameras): ``q_j^T F q_i = 0`` for pixels ``q = [x, y, 1]``
+        of one point; ``F q_i`` is camera j's epipolar line of pixel ``q_i`` of camera i."""
+        K_i, K_j = self[i].intrinsics.K, self[j].intrinsics.K
+        return np.linalg.inv(K_j).T @ self.essential(i, j) @ np.linalg.inv(K_i)
 
     def triangulate(self, px: Sequence[np.ndarray]) -> Triangulation:
         """World points from every camera's measured pixels, by eq (36) stacked, through the

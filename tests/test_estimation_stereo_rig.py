@@ -77,3 +77,21 @@ def test_views_give_a_frustum_per_camera_and_a_panel_per_image() -> None:
 def test_a_rig_needs_a_baseline() -> None:
     with pytest.raises(ValueError, match="baseline"):
         StereoRig.verging((0, 0, 0.5), AIM, 0.0)
+
+
+def test_the_fundamental_matrix_holds_every_true_pair_and_gives_epipolar_lines() -> None:
+    """q2^T F q1 = 0 for the true pixels of one point (different intrinsics in the two
+    cameras); F q1 is camera 2's epipolar line of q1: every point on camera 1's ray of q1
+    projects onto it."""
+    rig = _rig()
+    P = _points()
+    q1, q2 = (np.column_stack([px, np.ones(len(px))]) for px in rig.measure(P))
+    F = rig.fundamental(0, 1)
+    scale = np.linalg.norm(F @ q1.T, axis=0)[:2].max()
+    assert np.abs(np.einsum("ij,jk,ik->i", q2, F, q1)).max() < 1e-9 * scale
+    C1 = rig[0].centre_world
+    ray = C1 + np.outer([0.5, 1.0, 2.0], P[0] - C1)  # points of camera 1's ray through P[0]
+    line = F @ q1[0]
+    q_ray = np.column_stack([rig[1].measure(ray), np.ones(3)])
+    assert np.abs(q_ray @ line / np.hypot(*line[:2])).max() < 1e-9  # [px]
+    np.testing.assert_allclose(rig.fundamental(1, 0), F.T, atol=1e-12 * np.abs(F).max())

@@ -7,7 +7,7 @@ import pytest
 
 from app import geometry as geo
 from app.lesson import ParamError
-from lessons.s5e_stereo_point import (
+from lessons.s5e1_stereo_point import (
     LESSON,
     START,
     control,

@@ -17,9 +17,9 @@ import cv2
 import numpy as np
 
 from app import geometry as geo
-from app.features import jacobian_point_motion
+from app import stereo_ibvs as sv
+from app.image_marks import draw_image_line, draw_marks
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
-from app.render_grid import draw_marks
 from app.scene_loop import SceneLoop
 from app.stereo_rig import StereoRig
 from app.view import Frame, Plot, PointSet, Polyline, View, markdown_matrix
@@ -70,26 +70,18 @@ def image_points(rig: StereoRig, P_world: np.ndarray) -> np.ndarray:
 
 def stacked_jacobian(rig: StereoRig, P_world: np.ndarray) -> np.ndarray:
     """The 4x6 Jacobian of V-E-1, (47) stacked: f_dot = J r_dot, r_dot the tool's screw in
-    the base frame.
+    the base frame (:func:`app.stereo_ibvs.stacked_point_jacobian` with F the base).
 
-    Each camera's (47) takes the screw in its own frame; M_i = adjoint(T_cam_world) carries a
-    base-frame screw there (Section II-B). Depths come from the triangulated point (36).
+    Depths come from the triangulated point (36), in the believed cameras.
     """
     px = rig.measure(P_world[None])
     P_est = rig.triangulate(px).points_a[0]
-    f = np.concatenate([cam.believed_uv(q[0]) for cam, q in zip(rig.cameras, px, strict=True)])
-    rows = []
-    for cam, uv in zip(rig.cameras, f.reshape(2, 2), strict=True):
-        depth = geo.transform_points(cam.T_cam_world, P_est[None])[0, 2]
-        J = jacobian_point_motion(uv, [depth], cam.intrinsics.focal_m)
-        rows.append(J @ geo.adjoint(cam.T_cam_world))
-    return np.vstack(rows)
-
-
-def essential(rig: StereoRig) -> np.ndarray:
-    """E = sk(t) R with (R, t) = T_cam2_cam1, so that x2^T E x1 = 0 (normalised x)."""
-    T21 = rig[1].T_cam_world @ rig[0].T_world_cam
-    return geo.skew(T21[:3, 3]) @ T21[:3, :3]
+    return sv.stacked_point_jacobian(
+        [cam.believed_uv(q[0]) for cam, q in zip(rig.cameras, px, strict=True)],
+        [geo.transform_points(cam.T_cam_world_believed, P_est[None])[0, 2] for cam in rig.cameras],
+        [cam.intrinsics_believed.focal_m for cam in rig.cameras],
+        [cam.T_cam_world_believed for cam in rig.cameras],
+    )
 
 
 def epipolar_residual(rig: StereoRig, f: np.ndarray) -> float:
@@ -97,7 +89,7 @@ def epipolar_residual(rig: StereoRig, f: np.ndarray) -> float:
     [m, as t]: zero exactly when the two rays meet."""
     x1 = np.append(f[:2] / rig[0].intrinsics.focal_m, 1.0)
     x2 = np.append(f[2:] / rig[1].intrinsics.focal_m, 1.0)
-    return float(x2 @ essential(rig) @ x1)
+    return float(x2 @ rig.essential() @ x1)
 
 
 def control(rig: StereoRig, P_world, f_goal, gain: float, features: str) -> np.ndarray:
@@ -136,13 +128,8 @@ def _image(rig: StereoRig, i: int, f_now, f_goal, trail_world) -> np.ndarray:
     w, h = cam.intrinsics.resolution_px
     img = np.full((h, w, 3), 245, np.uint8)
     if i == 1 and np.all(np.isfinite(f_now[:2])):
-        K1, K2 = rig[0].intrinsics.K, cam.intrinsics.K
-        F = np.linalg.inv(K2).T @ essential(rig) @ np.linalg.inv(K1)
-        a, b, c = F @ np.append(rig[0].intrinsics.image_to_px(f_now[:2]), 1.0)
-        if abs(b) > 1e-12:
-            y0, y1 = -c / b, -(a * w + c) / b
-            if np.isfinite(y0) and np.isfinite(y1) and max(abs(y0), abs(y1)) < 1e5:
-                cv2.line(img, (0, int(y0)), (w, int(y1)), EPI_BLUE, 1, cv2.LINE_AA)
+        q1 = rig[0].intrinsics.image_to_px(f_now[:2])
+        draw_image_line(img, rig.fundamental() @ np.append(q1, 1.0), EPI_BLUE)
     if len(trail_world) > 1:
         px = cam.measure(trail_world)
         px = px[np.all(np.isfinite(px), axis=1)]
