@@ -86,10 +86,16 @@ class SceneLoop(RunState):
         return self
 
     def metrics(self) -> dict:
-        """What ``vservo run`` prints: the lesson's metrics, else the last recorded row."""
+        """What ``vservo run`` prints: the lesson's metrics, else the last recorded row; a
+        scene in time adds its ``stop_reason`` ("running" if it has not stopped), as a servo
+        loop's trace does."""
         if self._metrics is not None:
-            return self._metrics(self)
-        return dict(self.rows[-1]) if self.rows else {}
+            out = dict(self._metrics(self))
+        else:
+            out = dict(self.rows[-1]) if self.rows else {}
+        if self.animated:
+            out.setdefault("stop_reason", self.stop_reason or "running")
+        return out
 
     def save(self, path) -> Path:
         """Write the record as ``.csv``."""

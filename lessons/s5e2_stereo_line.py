@@ -46,16 +46,16 @@ LINE_RED, LINE_M, EPI_BLUE = (220, 40, 40), (150, 60, 200), (60, 90, 230)  # RGB
 TRAIL_GREEN, ERROR_MAGENTA, TOOL_GREY = (120, 200, 140), (230, 0, 160), (90, 90, 90)
 POINT_COLOURS = ((20, 160, 60), (0, 150, 150), (240, 130, 20))  # P1, P2, P3
 TASKS = {
-    "2 DOF: P1 to L": (sv.LineTask(0, (0, 1)),),
-    "4 DOF: P1, P2 to L": (sv.LineTask(0, (0, 1)), sv.LineTask(1, (0, 1))),
-    "6 DOF: and P3 to M": (sv.LineTask(0, (0, 1)), sv.LineTask(1, (0, 1)), sv.LineTask(2, (2, 3))),
+    "2-DOF": (sv.LineTask(0, (0, 1)),),
+    "4-DOF": (sv.LineTask(0, (0, 1)), sv.LineTask(1, (0, 1))),
+    "6-DOF": (sv.LineTask(0, (0, 1)), sv.LineTask(1, (0, 1)), sv.LineTask(2, (2, 3))),
 }
 
 
 ERRORS = "calibration errors (both cameras)"
 PARAMS = (
-    Param("task", "choice", tuple(TASKS)[0], "the point-to-line tasks stacked in (58): P1 to L; "
-          "P1 and P2 to L; and P3 to M as well", choices=tuple(TASKS)),
+    Param("task", "choice", tuple(TASKS)[0], "the point-to-line tasks stacked in (58): 2-DOF, P1 "
+          "to L; 4-DOF, P1 and P2 to L; 6-DOF, P3 to M as well", choices=tuple(TASKS)),
     Param("gain", "float", 2.0, "the gain K of u = -K J^+ e", "1/s", 0.1, 5.0, 0.1),
     Param("line_tilt_deg", "float", 35.0, "the angle of L out of the plane through both "
           "optical centres and the pivot; 0: the singular configuration", "deg", 0.0, 60.0, 0.5,
@@ -336,6 +336,7 @@ def _readout(loop: SceneLoop, sight: Sight, P: np.ndarray) -> str:
         f"**the Jacobian (59)** / λ³, {J.shape[0]}x6, for the tool screw "
         f"[Tx Ty Tz ωx ωy ωz] about the tip in base axes:\n\n"
         f"{markdown_matrix(J / lam3[:, None], 3)}\n\n"
+        f"(rotations about the tip do not move it: P1's rows have no rotation part)\n\n"
         f"singular values / λ³: {', '.join(f'{x / lam3[0]:.2e}' for x in s)} — "
         f"**rank {rank}** of {J.shape[0]} (below 1e-6 of the largest counts as zero)\n\n"
         f"angle between the planes (C1, S1, S2) and (C2, S1, S2): **{angle:.2f}°**"
@@ -439,7 +440,7 @@ STEPS = (
         "image points are colinear when the vectors [u, v, λ] from the optical centre are "
         "coplanar, when their triple product (57) is zero. The magenta segment is the error "
         "each camera sees.",
-        "Press Play (task 2 DOF): both magenta segments shrink to nothing, and the 3D distance "
+        "Press Play (task = 2-DOF): both magenta segments shrink to nothing, and the 3D distance "
         "of P1 from L falls below 0.01 mm.",
         lambda loop, p: _done(loop, tuple(TASKS)[0]),
     ),
@@ -460,14 +461,14 @@ STEPS = (
         "Four degrees of freedom",
         "Stack a second task, P2 (teal) to the same L: four rows in (58), and J (59) has rank "
         "4. The rod lies along the line; sliding along it and turning about it stay free.",
-        "Set task = 4 DOF and play: both tool points reach L.",
+        "Set task = 4-DOF and play: both tool points reach L.",
         lambda loop, p: _done(loop, tuple(TASKS)[1]),
     ),
     Step(
         "A rigid positioning",
         "A third task, P3 (the crossbar, orange) to a second line M through S3 and S4 (violet), "
         "fixes the slide and the turn: six rows, rank 6, one pose.",
-        "Set task = 6 DOF and play: the tool comes to rest with all three points on their lines.",
+        "Set task = 6-DOF and play: the tool comes to rest with all three points on their lines.",
         lambda loop, p: _done(loop, tuple(TASKS)[2]),
     ),
     Step(
@@ -476,7 +477,7 @@ STEPS = (
         "that one plane, and in each image L lies on the other camera's epipolar line of P1 "
         "(blue). The two rows of (58) measure the same thing, J loses rank (σ_min / σ_max "
         "drops to rounding level on L) and moving P1 within the plane is not observed.",
-        "Set line_tilt_deg = 0 (the line folder) and play task 2 DOF: the image errors go to "
+        "Set line_tilt_deg = 0 (the line folder) and play task 2-DOF: the image errors go to "
         "zero, yet P1 stops centimetres from L.",
         lambda loop, p: p["line_tilt_deg"] == 0.0 and _done(loop, tuple(TASKS)[0]),
     ),
@@ -536,7 +537,7 @@ def check_calibration_free() -> CheckResult:
         loop = build(LESSON.resolve({"task": task, **ERRORS_SET})).run()
         dist = max(loop.rows[-1][f"P{t.point + 1}_to_line_mm"] for t in tasks)
         ok &= loop.converged and dist < 0.01
-        parts.append(f"{task.split(':')[0]}: {dist * 1e3:.1f} µm at t = {loop.t:.2f} s")
+        parts.append(f"{task}: {dist * 1e3:.1f} µm at t = {loop.t:.2f} s")
     return CheckResult(ok, "; ".join(parts))
 
 

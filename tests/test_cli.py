@@ -116,3 +116,12 @@ def test_help_params_lists_every_parameter(capsys) -> None:
     out = capsys.readouterr().out
     for name in ("gain", "delay_frames", "hand_eye_error_deg", "start"):
         assert name in out
+
+
+def test_a_scene_in_time_reports_why_it_stopped_and_a_static_scene_does_not(capsys) -> None:
+    assert main(["run", "5e-stereo-point", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["metrics"]["stop_reason"] == "converged"
+    assert main(["run", "5e-stereo-point", "--set", "gain=0.1", "--json"]) == 0  # 300 steps
+    assert json.loads(capsys.readouterr().out)["metrics"]["stop_reason"] == "running"
+    assert main(["run", "2a-transforms", "--json"]) == 0
+    assert "stop_reason" not in json.loads(capsys.readouterr().out)["metrics"]
