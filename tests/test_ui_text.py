@@ -21,7 +21,7 @@ EQUATIONS = [
 def test_every_lesson_equation_renders_as_mathml(eq) -> None:
     md = equation_markdown(eq)
     assert f"**({escape(eq.number)})**" in md
-    assert '<math xmlns="http://www.w3.org/1998/Math/MathML" display="block">' in md
+    assert '<math xmlns="http://www.w3.org/1998/Math/MathML" display="block" style=' in md
     assert "\\" not in md.split("<math", 1)[1].split("</math>")[0], "LaTeX left unconverted"
 
 
@@ -66,6 +66,10 @@ def test_matrix_brackets_are_stretchy_fences_around_their_own_row() -> None:
         kids = list(row)
         if kids and kids[0].get("fence") == "true":
             assert [k.tag for k in kids] == [f"{ns}mo", f"{ns}mtable", f"{ns}mo"]
+    # Fences stretch only in a font with a MATH table: one is named before the generic family
+    # (seen: without it Debian's chromium drew 1-line brackets around 3-line columns).
+    families = [f.strip(" '") for f in root.get("style").split(":", 1)[1].split(",")]
+    assert "DejaVu Math TeX Gyre" in families and families[-1] == "math"
 
 
 def test_escaped_text_keeps_its_quotes_as_entities() -> None:

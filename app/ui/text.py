@@ -31,11 +31,16 @@ def escape(text: str) -> str:
 # does not stretch; each bracketed table becomes its own row with stretchy fences.
 _FENCES = (("&#x0005B;", "&#x0005D;"), ("&#x00028;", "&#x00029;"), ("&#x0007C;", "&#x0007C;"))
 _FENCE = '<mo fence="true" stretchy="true" symmetric="true">{}</mo>'
+# Fences stretch only in a font with an OpenType MATH table; the generic "math" family is not
+# always one (Debian's chromium picks a text font), so the usual math fonts are named first.
+_MATH_FONTS = "'Latin Modern Math', 'STIX Two Math', 'Cambria Math', 'DejaVu Math TeX Gyre', math"
 
 
 def latex_to_mathml(latex: str, display: str = "block") -> str:
     """MathML for one LaTeX formula (``display`` is "block" or "inline")."""
     mathml = latex2mathml.converter.convert(latex, display=display)
+    head, rest = mathml.split(">", 1)  # the <math ...> tag
+    mathml = f'{head} style="font-family: {_MATH_FONTS}">{rest}'
     for left, right in _FENCES:
         mathml = mathml.replace(f"<mo>{left}</mo><mtable>", f"<mrow>{_FENCE.format(left)}<mtable>")
         mathml = mathml.replace(
