@@ -25,16 +25,8 @@ TRY_THIS = [  # what each step asks, then how many samples to play
 
 
 @pytest.mark.parametrize("index", range(len(LESSON.steps)))
-def test_each_step_is_done_by_its_try_this(index) -> None:
-    step = LESSON.steps[index]
-    defaults = LESSON.defaults()
-    assert not step.done(LESSON.build(defaults), defaults)
-    change, samples = TRY_THIS[index]
-    params = LESSON.resolve({**defaults, **change})
-    loop = LESSON.build(params)
-    for _ in range(samples):
-        loop.step()
-    assert step.done(loop, params)
+def test_each_step_is_done_by_its_try_this(index, follow_try_this) -> None:
+    follow_try_this(LESSON, index, *TRY_THIS[index])
 
 
 def test_the_goal_sits_on_the_epipolar_line_of_camera_1() -> None:
