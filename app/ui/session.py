@@ -46,7 +46,7 @@ class Session:
         self.runner: LessonRunner | None = None
         self.lesson: Lesson | None = None
         self.frames_sent = 0  # camera images sent to the panel, for benchmarks
-        self.views_shown = 0  # views of the current lesson drawn (tests poll it)
+        self.views_shown = 0  # views of the current lesson drawn in full (tests poll it)
         self._switch = threading.Lock()  # one lesson change at a time
         self._quiet = threading.local()  # set while the session itself writes an input
         self._handles: list[Any] = []
@@ -220,7 +220,6 @@ class Session:
             return
         now = time.monotonic()
         view = snap.view
-        self.views_shown += 1
         for panel in view.images:
             handle = self._images.get(panel.name)
             label = panel.caption or panel.name
@@ -264,6 +263,7 @@ class Session:
         for name, value in snap.reverted.items():
             with self._quietly():
                 self._inputs[name].value = to_widget_value(self.lesson.param(name), value)
+        self.views_shown += 1  # counted once drawn: a test that sees it sees the whole view
 
     def close(self) -> None:
         """Stop the runner (the tab is gone: its GUI went with it)."""
