@@ -23,16 +23,41 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.camera import Projection
 from app.control.ibvs import ServoFault
 from app.scene import EyeInHandScene
 from app.servo_view import ServoView
 from app.trace import Trace, TraceRecorder
 from app.view import View
 
-__all__ = ["LatencyLine", "LoopSettings", "RunState", "ServoLoop"]
+__all__ = ["LatencyLine", "LoopSettings", "RunState", "ServoLoop", "command_fault", "view_fault"]
 
 RUNAWAY_DEPTH_M = 100.0  # a camera this far from the target has diverged
 RUNAWAY_SPEED = 1e3  # a commanded speed above this [m/s or rad/s] has diverged
+
+
+def view_fault(proj: Projection) -> tuple[str, int] | None:
+    """The first thing that makes projected points unusable to a loop, as ``(kind, i)``:
+    ``"behind"`` (point i is behind the camera), ``"outside"`` (feature i has left the image)
+    or ``"runaway"`` (point i, the farthest, is more than :data:`RUNAWAY_DEPTH_M` away: the
+    camera has diverged); None when every point can be used. Each loop words its stop."""
+    if proj.behind.any():
+        return "behind", int(np.flatnonzero(proj.behind)[0])
+    if proj.outside.any():
+        return "outside", int(np.flatnonzero(proj.outside)[0])
+    if float(proj.depth.max()) > RUNAWAY_DEPTH_M:
+        return "runaway", int(np.argmax(proj.depth))
+    return None
+
+
+def command_fault(screw: np.ndarray) -> str | None:
+    """Why a commanded screw stops a run (not finite, or faster than :data:`RUNAWAY_SPEED`),
+    or None."""
+    if not np.all(np.isfinite(screw)):
+        return "diverged: the commanded velocity is not finite"
+    if float(np.abs(screw).max()) > RUNAWAY_SPEED:
+        return "diverged: the commanded velocity exceeds 1000 m/s or rad/s"
+    return None
 
 
 @dataclass
@@ -170,18 +195,18 @@ class ServoLoop(RunState):
 
         obs = self.scene.observe()  # 1. sense
         proj = obs.projection
-        if proj.behind.any():
-            i = int(np.flatnonzero(proj.behind)[0])
-            return self._stop(
-                f"point {i} is behind the camera (z = {proj.depth[i]:.3f} m): "
-                "it cannot be projected"
-            )
-        if proj.outside.any():
-            i = int(np.flatnonzero(proj.outside)[0])
-            u, v = proj.px[i]
-            return self._stop(f"feature {i} left the image at ({u:.1f}, {v:.1f}) px")
-        if float(proj.depth.max()) > RUNAWAY_DEPTH_M:
-            return self._stop(f"diverged: the target is {proj.depth.max():.0f} m from the camera")
+        fault = view_fault(proj)
+        if fault is not None:
+            kind, i = fault
+            if kind == "behind":
+                return self._stop(
+                    f"point {i} is behind the camera (z = {proj.depth[i]:.3f} m): "
+                    "it cannot be projected"
+                )
+            if kind == "outside":
+                u, v = proj.px[i]
+                return self._stop(f"feature {i} left the image at ({u:.1f}, {v:.1f}) px")
+            return self._stop(f"diverged: the target is {proj.depth[i]:.0f} m from the camera")
 
         measured = proj.px  # 2. extract
         if s.noise_px > 0:
@@ -193,10 +218,9 @@ class ServoLoop(RunState):
             return self._stop(str(fault))
         except np.linalg.LinAlgError as err:
             return self._stop(f"the control law failed: {err}")
-        if not np.all(np.isfinite(screw)):
-            return self._stop("diverged: the commanded velocity is not finite")
-        if float(np.abs(screw).max()) > RUNAWAY_SPEED:
-            return self._stop("diverged: the commanded velocity exceeds 1000 m/s or rad/s")
+        fault = command_fault(screw)
+        if fault is not None:
+            return self._stop(fault)
 
         error = self.controller.desired_px - measured
         error_norm = float(np.sqrt(np.sum(error * error)))

@@ -33,7 +33,7 @@ import numpy as np
 from app import geometry as geo
 from app.camera import Camera, Intrinsics, Projection
 from app.control import pbvs_pose
-from app.loop import RUNAWAY_DEPTH_M, RUNAWAY_SPEED, LatencyLine, LoopSettings, RunState
+from app.loop import LatencyLine, LoopSettings, RunState, command_fault, view_fault
 from app.robot import Device
 from app.scene import square_target
 from app.trace import Trace, TraceRecorder
@@ -198,6 +198,10 @@ class PoseScene:
         if self.T_world_cam_fixed is None:
             return self.device.T_world_cam()
         return self.T_world_cam_fixed
+
+    def T_mount(self) -> np.ndarray:
+        """The camera's true mount: ``e_x_c`` on the hand, ``0_x_c`` standing."""
+        return self.device.T_ee_cam if self.eye_in_hand else self.T_world_cam_fixed
 
     def T_world_ee_star(self) -> np.ndarray:
         """The stationing pose in the world: ``x_t o t_x_e*``."""
@@ -367,8 +371,7 @@ class PoseServoLoop(RunState):
         """The believed ``e_x_c`` (hand camera) or ``0_x_c`` (standing camera)."""
         if self.pose.T_mount is not None:
             return self.pose.T_mount
-        s = self.scene
-        return s.device.T_ee_cam if s.eye_in_hand else s.T_world_cam_fixed
+        return self.scene.T_mount()
 
     def _used(self, obs: PoseObservation) -> list[tuple[str, Projection]]:
         used = [("target", obs.target)]
@@ -432,15 +435,16 @@ class PoseServoLoop(RunState):
         used = self._used(obs)
         for name, proj in used:
             what = "target" if name == "target" else "hand marker"
-            if proj.behind.any():
-                i = int(np.flatnonzero(proj.behind)[0])
+            fault = view_fault(proj)
+            if fault is None:
+                continue
+            kind, i = fault
+            if kind == "behind":
                 return self._stop(f"{what} point {i} is behind the camera: it cannot be seen")
-            if proj.outside.any():
-                i = int(np.flatnonzero(proj.outside)[0])
+            if kind == "outside":
                 u, v = proj.px[i]
                 return self._stop(f"{what} feature {i} left the image at ({u:.0f}, {v:.0f}) px")
-            if float(proj.depth.max()) > RUNAWAY_DEPTH_M:
-                return self._stop(f"diverged: the {what} is {proj.depth.max():.0f} m away")
+            return self._stop(f"diverged: the {what} is {proj.depth[i]:.0f} m away")
         measured = {}  # 2. extract
         for name, proj in used:
             px = proj.px
@@ -454,10 +458,9 @@ class PoseServoLoop(RunState):
         self.last_estimate = est
         E_hat = self.pose_error(est)
         screw = pbvs_pose.law_ee(E_hat, self.pose.k1, self.pose.k2)  # 4. control
-        if not np.all(np.isfinite(screw)):
-            return self._stop("diverged: the commanded velocity is not finite")
-        if float(np.abs(screw).max()) > RUNAWAY_SPEED:
-            return self._stop("diverged: the commanded velocity exceeds 1000 m/s or rad/s")
+        fault = command_fault(screw)
+        if fault is not None:
+            return self._stop(fault)
 
         device = scene.device
         T_world_ee = device.T_world_ee().copy()

@@ -204,6 +204,13 @@ class PandaArm:
     def T_world_ee(self) -> np.ndarray:
         return self.data.oMf[self.ee_id].homogeneous
 
+    def point_in_hand(self, frame: str) -> np.ndarray:
+        """``^eP`` [m]: the origin of the model's frame ``frame`` in the hand's coordinates
+        (e.g. "panda_hand_tcp", between the fingertips, 0.1034 m along the hand's z)."""
+        hand = self.model.frames[self.ee_id].placement
+        placement = self.model.frames[self.model.getFrameId(frame)].placement
+        return (hand.inverse() * placement).translation.copy()
+
     def T_world_cam(self) -> np.ndarray:
         return self.data.oMf[self.cam_id].homogeneous
 

@@ -6,35 +6,34 @@ The arm sways (every camera's image is shown, and how far the board moves in it)
 the postures of a calibration: the hand camera's intrinsics are recovered from its views of the
 board (``cv2.calibrateCamera``), its mount ``e_x_c`` from the arm's motions
 (``cv2.calibrateHandEye``). Noise: Gaussian, added to every corner found in the (clean)
-rendered images. A calibration is recomputed when its parameters change (at the next tick).
+rendered images. A calibration is recomputed when its parameters change (at the next tick);
+the measurements and the calibrations are :mod:`app.calibration_workcell`'s.
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from app import geometry as geo
-from app.calibration import (
-    DISTORTION_MODELS,
-    HAND_EYE_METHODS,
-    HandEyeCalibration,
-    IntrinsicCalibration,
-    board_pose,
-    calibrate_hand_eye,
-    calibrate_intrinsics,
-    detect_corners,
-    noisy_corners,
-    pose_error,
+from app.calibration import DISTORTION_MODELS, HAND_EYE_METHODS, pose_error
+from app.calibration_workcell import (
+    DEFAULT_SETTING,
+    Calibrations,
+    CalibrationStation,
+    calibrate,
+    calibration_key,
+    hand_eye_calibration,
+    intrinsic_calibration,
+    renderers,
+    workcell,
 )
 from app.camera import Camera, Intrinsics
 from app.configurations import CONFIGURATIONS, Workcell, arm_skeleton_world, draw_polyline
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.render_grid import GridRenderer, draw_marks
-from app.robot import PandaArm
+from app.render_grid import draw_marks
 from app.scene_loop import SceneLoop
 from app.view import CameraView, Frame, ImagePanel, Plot, Polyline, TexturedPlane, View
 
@@ -52,6 +51,7 @@ NOISE_LEVELS = (0.0, 0.25, 0.5, 1.0, 2.0)  # [px] of the error-vs-noise plots
 SWEEP_SEEDS = 3
 
 G_CONF, G_INT, G_HE = "configuration", "intrinsic calibration", "hand-eye calibration"
+D = DEFAULT_SETTING
 PARAMS = (
     Param("configuration", "choice", "eye-in-hand",
           "which camera the task would use: on the hand, fixed in the cell, or on a pan/tilt "
@@ -60,28 +60,28 @@ PARAMS = (
           "what the arm does: sway about its start, tour the intrinsic views or the hand-eye "
           "stations (the hand camera then shows each measurement), or stay still",
           choices=ARM_MODES, group=G_CONF),
-    Param("views", "int", 12, "views of the board used for the intrinsic calibration", "", 2,
-          30, 1, group=G_INT),
-    Param("noise_px", "float", 0.25,
+    Param("views", "int", D["views"], "views of the board used for the intrinsic calibration",
+          "", 2, 30, 1, group=G_INT),
+    Param("noise_px", "float", D["noise_px"],
           "std of the Gaussian noise added to each corner coordinate of the intrinsic views "
           "(and of the fixed camera's view)", "px", 0.0, 3.0, 0.05, group=G_INT),
-    Param("distortion", "choice", "k1,k2",
+    Param("distortion", "choice", D["distortion"],
           "the lens distortion coefficients estimated with f and c (the true lens has none)",
           choices=tuple(DISTORTION_MODELS), group=G_INT),
-    Param("motions", "int", 9, "arm motions for the hand-eye calibration (stations - 1)", "",
-          1, 29, 1, group=G_HE),
-    Param("he_noise_px", "float", 0.25,
+    Param("motions", "int", D["motions"], "arm motions for the hand-eye calibration "
+          "(stations - 1)", "", 1, 29, 1, group=G_HE),
+    Param("he_noise_px", "float", D["he_noise_px"],
           "std of the Gaussian noise added to each corner coordinate at the hand-eye stations",
           "px", 0.0, 3.0, 0.05, group=G_HE),
-    Param("motion_set", "choice", "varied",
+    Param("motion_set", "choice", D["motion_set"],
           "the stations: varied views, or turns about the last joint only (one rotation axis)",
           choices=MOTION_SETS, group=G_HE),
-    Param("he_method", "choice", "Tsai", "the solver of AX = XB (cv2.calibrateHandEye)",
+    Param("he_method", "choice", D["he_method"], "the solver of AX = XB (cv2.calibrateHandEye)",
           choices=tuple(HAND_EYE_METHODS), group=G_HE),
-    Param("pnp_intrinsics", "choice", "calibrated",
+    Param("pnp_intrinsics", "choice", D["pnp_intrinsics"],
           "the intrinsics solvePnP uses for the board's pose at each station: the calibrated "
           "ones (as in practice) or the true ones", choices=PNP_INTRINSICS, group=G_HE),
-    Param("seed", "int", 0, "seed of the corner noise", "", 0, 2**31 - 1, 1),
+    Param("seed", "int", D["seed"], "seed of the corner noise", "", 0, 2**31 - 1, 1),
 )  # fmt: skip
 
 EQUATIONS = (
@@ -122,147 +122,7 @@ EQUATIONS = (
 )
 
 
-# --- the measurements (clean, cached: the same for every run) ------------------------------
-
-
-@dataclass(frozen=True)
-class Station:
-    """An arm posture and what the hand camera measures there (noise-free)."""
-
-    q: np.ndarray  # [rad]
-    T_world_ee: np.ndarray  # from the arm's kinematics
-    T_cam_board: np.ndarray  # the truth
-    corners_px: np.ndarray | None  # found in the rendered image; None: the board was not found
-
-
-@functools.cache
-def _cell() -> Workcell:
-    return Workcell()
-
-
-@functools.cache
-def _renderers() -> tuple[GridRenderer, GridRenderer]:
-    cell = _cell()
-    return GridRenderer(cell.hand_intrinsics, cell.board), GridRenderer(
-        cell.fixed.intrinsics, cell.board
-    )
-
-
-@functools.cache
-def _station(kind: str, i: int) -> Station:
-    """Station ``i`` of the ``kind`` set (the sets are prefix-stable: every n shares them)."""
-    cell = _cell()
-    q = cell.board_views(i + 1, kind)[i]
-    arm = PandaArm(q=q, T_ee_cam=cell.T_ee_cam)  # its own arm: calls may overlap
-    hand, _ = _renderers()
-    T_cam_board = geo.inverse(arm.T_world_cam()) @ cell.T_world_board
-    corners = detect_corners(hand.render(T_cam_board), cell.board)
-    return Station(q.copy(), arm.T_world_ee().copy(), T_cam_board, corners)
-
-
-def _stations(kind: str, n: int) -> tuple[Station, ...]:
-    return tuple(_station(kind, i) for i in range(n))
-
-
-@functools.cache
-def _fixed_corners() -> np.ndarray | None:
-    cell = _cell()
-    _, wide = _renderers()
-    T_cam_board = geo.inverse(cell.fixed.T_world_cam) @ cell.T_world_board
-    return detect_corners(wide.render(T_cam_board), cell.board)
-
-
-# --- the calibrations ------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class Calibrations:
-    """Everything one setting of the calibration parameters gives (plain data)."""
-
-    intrinsic: IntrinsicCalibration
-    hand_eye: HandEyeCalibration
-    intrinsic_views: tuple[Station, ...]  # those whose board was found
-    intrinsic_corners: tuple[np.ndarray, ...]  # measured (noisy), one per view
-    stations: tuple[Station, ...]
-    station_corners: tuple[np.ndarray, ...]
-    T_world_board_est: np.ndarray | None  # 0_x_e e_x_c c_x_t at the first station (estimated)
-    T_world_fixed_est: np.ndarray | None  # the fixed camera's 0_x_c from its view of the board
-
-
-def intrinsic_calibration(
-    views: int, noise_px: float, distortion: str, seed: int
-) -> tuple[IntrinsicCalibration, tuple[Station, ...], tuple[np.ndarray, ...]]:
-    """The hand camera's intrinsics from the first ``views`` varied views (and the data)."""
-    cell = _cell()
-    used = tuple(s for s in _stations("varied", views) if s.corners_px is not None)
-    rng = np.random.default_rng([seed, 1])
-    corners = tuple(noisy_corners(s.corners_px, noise_px, rng) for s in used)
-    cal = calibrate_intrinsics(
-        corners, cell.board, cell.hand_intrinsics.resolution_px, distortion,
-        cell.hand_intrinsics.pixel_size_m, truth=cell.hand_intrinsics,
-    )  # fmt: skip
-    return cal, used, corners
-
-
-def hand_eye_calibration(
-    motions: int,
-    noise_px: float,
-    motion_set: str,
-    method: str,
-    pnp: IntrinsicCalibration | None,
-    seed: int,
-) -> tuple[HandEyeCalibration, tuple[Station, ...], tuple[np.ndarray, ...]]:
-    """``e_x_c`` from ``motions + 1`` stations; PnP with ``pnp`` (None: the true intrinsics)."""
-    cell = _cell()
-    used = tuple(s for s in _stations(motion_set, motions + 1) if s.corners_px is not None)
-    rng = np.random.default_rng([seed, 2])
-    corners = tuple(noisy_corners(s.corners_px, noise_px, rng) for s in used)
-    if pnp is not None and pnp.ok:
-        K, dist = pnp.K, pnp.distortion
-    else:
-        K, dist = cell.hand_intrinsics.K, None
-    poses = [board_pose(c, cell.board, K, dist) for c in corners]
-    keep = [i for i, T in enumerate(poses) if T is not None]
-    result = calibrate_hand_eye(
-        [used[i].T_world_ee for i in keep], [poses[i] for i in keep], method, cell.T_ee_cam
-    )
-    return result, tuple(used[i] for i in keep), tuple(corners[i] for i in keep)
-
-
-@functools.lru_cache(maxsize=16)
-def calibrate(
-    views: int, noise_px: float, distortion: str, motions: int, he_noise_px: float,
-    motion_set: str, he_method: str, pnp_intrinsics: str, seed: int,
-) -> Calibrations:  # fmt: skip
-    """Both calibrations for one setting of the parameters (deterministic; cached)."""
-    cell = _cell()
-    intrinsic, views_used, corners = intrinsic_calibration(views, noise_px, distortion, seed)
-    pnp = intrinsic if pnp_intrinsics == "calibrated" else None
-    hand_eye, stations, station_corners = hand_eye_calibration(
-        motions, he_noise_px, motion_set, he_method, pnp, seed
-    )
-    T_board_est = None
-    if hand_eye.ok and stations:
-        T_board_est = stations[0].T_world_ee @ hand_eye.T_ee_cam @ hand_eye.T_cam_board[0]
-    T_fixed_est = None
-    fixed = _fixed_corners()
-    if fixed is not None:
-        rng = np.random.default_rng([seed, 3])
-        T_cb = board_pose(noisy_corners(fixed, noise_px, rng), cell.board, cell.fixed.intrinsics.K)
-        if T_cb is not None:
-            T_fixed_est = cell.T_world_board @ geo.inverse(T_cb)
-    return Calibrations(
-        intrinsic, hand_eye, views_used, corners, stations, station_corners, T_board_est,
-        T_fixed_est,
-    )  # fmt: skip
-
-
-def _calibration_key(params) -> tuple:
-    return (
-        params["views"], params["noise_px"], params["distortion"], params["motions"],
-        params["he_noise_px"], params["motion_set"], params["he_method"],
-        params["pnp_intrinsics"], params["seed"],
-    )  # fmt: skip
+# --- the calibrations (app.calibration_workcell), and their errors against the noise ---------
 
 
 @functools.lru_cache(maxsize=8)
@@ -311,8 +171,8 @@ def build(params) -> SceneLoop:
     loop = SceneLoop(params, draw=draw, advance=advance, run_steps=100, metrics=metrics)
     cell = Workcell()
     loop.state.update(cell=cell, arm_t0=0.0, arm_mode=params["arm"], start_px={})
-    loop.state["wide_renderer"] = _renderers()[1]
-    loop.state["hand_renderer"] = _renderers()[0]
+    loop.state["wide_renderer"] = renderers()[1]
+    loop.state["hand_renderer"] = renderers()[0]
     texture, side = loop.state["hand_renderer"].texture_rgb_square()
     loop.state["texture"] = (texture, side)
     configure(loop, params)
@@ -325,14 +185,14 @@ def configure(loop: SceneLoop, params) -> None:
     if loop.state.get("arm_mode") != params["arm"]:
         loop.state["arm_mode"] = params["arm"]
         loop.state["arm_t0"] = loop.t  # a tour starts at its first station
-    key = _calibration_key(params)
+    key = calibration_key(params)
     if loop.state.get("calibration_key") != key:
         loop.state["calibration_key"] = key
         loop.state["calibrations"] = calibrate(*key)
     _place_arm(loop, loop.t)
 
 
-def _tour(loop: SceneLoop) -> tuple[Station, ...]:
+def _tour(loop: SceneLoop) -> tuple[CalibrationStation, ...]:
     cal = calibrations(loop)
     mode = loop.params["arm"]
     if mode == "intrinsic views":
@@ -509,7 +369,7 @@ def _coverage_image(cal: Calibrations, intrinsics: Intrinsics) -> np.ndarray:
     for k, corners in enumerate(cal.intrinsic_corners):
         draw_marks(image, corners, palette[k % len(palette)], "dot", 1.8)
     if cal.intrinsic.ok:
-        board = _cell().board.points_board
+        board = workcell().board.points_board
         for T, corners in zip(cal.intrinsic.T_cam_board, cal.intrinsic_corners, strict=True):
             rvec = cv2.Rodrigues(T[:3, :3])[0]
             p = cv2.projectPoints(board, rvec, T[:3, 3], cal.intrinsic.K,
@@ -840,7 +700,7 @@ CLEAN_HAND_EYE_TOLERANCE = (1.0, 0.1)  # [mm, deg]
 
 
 def _key(**over) -> tuple:
-    return _calibration_key({**LESSON.defaults(), **over})
+    return calibration_key({**LESSON.defaults(), **over})
 
 
 def check_intrinsics() -> CheckResult:

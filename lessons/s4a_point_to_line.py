@@ -5,7 +5,8 @@ back P2 (the fingertip point) are the tool points. A fixed camera measures S1, S
 the rod's points) exactly in its frame. One point: ``u = -k A(P)^+ E_pl`` (29). Two points:
 the rotation (30) turns the rod parallel to the line while the translation (31) takes P1 to
 it. What the task leaves free (sliding along the line, turning about it) can be added to the
-command with sliders, and a push across the line shows a constrained direction.
+command with sliders, and a push across the line shows a constrained direction. The run is a
+:class:`app.station.Station`, as in lesson 4a-point-to-point.
 """
 
 from __future__ import annotations
@@ -23,28 +24,30 @@ from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
 from app.render import CURRENT, DESIRED, ERROR, TRAIL
 from app.robot import T_EE_CAM_DEFAULT
 from app.scene_loop import SceneLoop
-from app.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
-from lessons.s4a_point_to_point import (
-    BELIEVED,
-    FIXED_FRUSTUM_M,
-    GOAL,
+from app.station import (
     INTRINSICS,
     PERIOD_S,
-    TOOL,
-    TRAIL_SAMPLES,
     Sample,
     Station,
-    arm_lines,
     base_frame_on_hand,
     calibration_params,
-    camera_image,
     check_in_view,
-    configure,
+    configure_station,
     fixed_camera,
-    positive,
     station_loop,
     tool_point_ee,
 )
+from app.station_view import (
+    BELIEVED,
+    FIXED_FRUSTUM_M,
+    GOAL,
+    TOOL,
+    TRAIL_SAMPLES,
+    arm_lines,
+    camera_image,
+    positive,
+)
+from app.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
 
 ID = "4a-point-to-line"
 POINTS = ("one point (29)", "two points (30)-(31)")
@@ -749,7 +752,7 @@ LESSON = Lesson(
     params=PARAMS,
     steps=STEPS,
     build=build,
-    configure=configure,
+    configure=configure_station,
     checks=CHECKS,
     viewpoint=((1.15, 0.85, 1.1), (0.62, 0.05, 0.72)),  # facing the fixed camera
 )

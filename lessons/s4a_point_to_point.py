@@ -6,31 +6,47 @@ reconstruction of IV-C is not the topic); what the controller gets wrong is what
 *believes*: the camera's pose (in the world, or on the hand) and the robot's kinematics (a
 Panda model with longer links and a joint offset, :mod:`app.kinematic_error`). The command is
 a translation of P (3-DOF, the hand keeps its orientation) or the minimum-norm screw
-``A(P)^+ u3`` (eqs 27, 28).
-
-This module also holds what lesson 4a-point-to-line shares: :class:`Station` (a run on the
-Panda with its believed model), the calibration-error parameters and the camera image.
+``A(P)^+ u3`` (eqs 27, 28). The run is a :class:`app.station.Station` (shared with lesson
+4a-point-to-line), drawn as :mod:`app.station_view` draws one.
 """
 
 from __future__ import annotations
 
-import abc
-from dataclasses import dataclass, field
-
-import cv2
 import numpy as np
 
 from app import geometry as geo
-from app.calibration import hand_eye_estimate
-from app.camera import Camera, Intrinsics
-from app.configurations import FixedCamera, arm_skeleton_world, draw_polyline, look_at
+from app.camera import Camera
+from app.configurations import arm_skeleton_world
 from app.control import pbvs_point as pp
 from app.control.ibvs import ServoFault
-from app.kinematic_error import ArmWithBelief, KinematicError
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.render import BACKGROUND, CURRENT, DESIRED, ERROR, TRAIL, WARNING
-from app.robot import T_EE_CAM_DEFAULT, PandaArm
+from app.render import CURRENT, DESIRED, ERROR, TRAIL
+from app.robot import T_EE_CAM_DEFAULT
 from app.scene_loop import SceneLoop
+from app.station import (
+    INTRINSICS,
+    PERIOD_S,
+    Sample,
+    Station,
+    base_frame_on_hand,
+    calibration_params,
+    check_in_view,
+    configure_station,
+    fixed_camera,
+    station_loop,
+    tool_point_ee,
+)
+from app.station_view import (
+    BELIEVED,
+    FIXED_FRUSTUM_M,
+    GOAL,
+    HAND_FRUSTUM_M,
+    TOOL,
+    TRAIL_SAMPLES,
+    arm_lines,
+    camera_image,
+    positive,
+)
 from app.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
 
 ID = "4a-point-to-point"
@@ -38,228 +54,12 @@ CAMERAS = ("fixed", "eye-in-hand")
 ENDPOINTS = ("EOL", "ECL")
 SCREWS = ("3-DOF", "full screw")
 
-PERIOD_S = 0.04  # [s] the vision loop's sample period T (a 25 Hz camera)
-TOOL_FRAME = "panda_hand_tcp"  # P: between the fingertips, 0.1034 m along the hand's z
 S_WORLD = np.array([0.55, 0.04, 0.755])  # [m] 13 cm ahead of the fingertip's start, a bit aside
-INTRINSICS = Intrinsics()  # both cameras: 8 mm lens, 10 um pixels, 640 x 480
 FIXED_EYE = (0.75, -0.55, 1.0)  # [m] the fixed camera, about 0.7 m from the work ...
 FIXED_LOOKS_AT = (0.49, 0.02, 0.77)  # ... looking between the fingertip and S
 # The hand camera of app/robot.py tilted 25 deg toward the fingers: it sees the fingertip
 # (at about (320, 392) px) and the space ahead of it.
 T_EE_CAM_4A = T_EE_CAM_DEFAULT @ geo.make_pose(geo.rotation_xyz(np.radians(-25.0), 0.0, 0.0))
-# The believed model's errors: the upper arm and the forearm stretched, joint 2's zero off.
-LINK_JOINTS = (3, 5)  # pinocchio joints placed by the upper arm (0.316 m), forearm (0.384 m)
-OFFSET_JOINT = 2  # the shoulder
-TRAIL_SAMPLES = 400
-FIXED_FRUSTUM_M = 0.1  # [m] drawn depth of the fixed camera's frustum (it stands close by)
-HAND_FRUSTUM_M = 0.05  # [m] ... of the hand camera's (the fingertip is 10 cm in front of it)
-BELIEVED = (220, 40, 40)  # red: what the controller believes (3D, RGB)
-GOAL = (60, 190, 60)  # green: the stationing point(s)
-TOOL = (255, 140, 40)  # orange: the tool point(s)
-
-ERROR_GROUP = "calibration errors (what the controller believes)"
-
-
-def calibration_params(camera_help: str) -> tuple[Param, ...]:
-    """The camera-pose and robot-kinematics error sliders (both lessons of IV-A)."""
-    return (
-        Param(
-            "camera_error_mm",
-            "float",
-            0.0,
-            camera_help + ": translation error",
-            "mm",
-            0.0,
-            50.0,
-            1.0,
-            group=ERROR_GROUP,
-        ),
-        Param(
-            "camera_error_deg",
-            "float",
-            0.0,
-            camera_help + ": rotation error (about the same axis)",
-            "deg",
-            0.0,
-            5.0,
-            0.1,
-            group=ERROR_GROUP,
-        ),
-        Param(
-            "link_error_mm",
-            "float",
-            0.0,
-            "robot kinematics: the believed upper arm and "
-            "forearm are each this much longer than the true ones",
-            "mm",
-            -30.0,
-            30.0,
-            1.0,
-            group=ERROR_GROUP,
-        ),
-        Param(
-            "joint_offset_deg",
-            "float",
-            0.0,
-            "robot kinematics: the believed zero of joint 2 (the shoulder) is off by this much",
-            "deg",
-            -3.0,
-            3.0,
-            0.1,
-            group=ERROR_GROUP,
-        ),
-    )
-
-
-def kinematic_error(params) -> KinematicError:
-    """The believed model's error of the sliders ``link_error_mm``, ``joint_offset_deg``."""
-    return KinematicError(
-        link_mm={j: params["link_error_mm"] for j in LINK_JOINTS},
-        offset_deg={OFFSET_JOINT: params["joint_offset_deg"]},
-    )
-
-
-def tool_point_ee(arm: PandaArm, frame: str = TOOL_FRAME) -> np.ndarray:
-    """``^eP`` [m]: a frame of the Panda's model, in the hand's coordinates."""
-    model = arm.model
-    hand = model.frames[arm.ee_id].placement
-    return (hand.inverse() * model.frames[model.getFrameId(frame)].placement).translation.copy()
-
-
-def fixed_camera(eye, looks_at) -> FixedCamera:
-    return FixedCamera(look_at(eye, looks_at), INTRINSICS)
-
-
-# --- a run ---------------------------------------------------------------------------------
-
-
-@dataclass
-class Sample:
-    """What the controller made of one camera sample."""
-
-    error_mm: float  # the error it sees, ||E|| [mm] (line tasks: the largest distance)
-    true_mm: float  # the same, measured on the true scene [mm]
-    screw: np.ndarray  # [T; Omega] [m/s, rad/s] in the frame at T_ee_frame
-    T_ee_frame: np.ndarray  # where that frame is on the hand, as the controller believes
-    speed: float  # |velocity of the (first) tool point| [m/s]
-    extra: dict = field(default_factory=dict)
-    decaying_mm: float | None = None  # what E0 exp(-k t) follows (default: error_mm)
-
-
-class Station(abc.ABC):
-    """One run of a point-feature task on the Panda, the believed model beside the true one.
-
-    Subclasses give :meth:`sense` (camera sample -> :class:`Sample`); this class holds the
-    arm, the fixed camera, the believed camera poses, the record, and the loop's tick:
-    sense, record, stop (converged below ``tolerance_mm``, or out of time), act for ``T``.
-    """
-
-    def __init__(self, params, T_ee_cam: np.ndarray, fixed: FixedCamera):
-        self.fixed = fixed
-        self.arm = ArmWithBelief(kinematic_error(params), T_ee_cam=T_ee_cam)
-        self.R_start = self.arm.T_world_ee()[:3, :3].copy()
-        self.rows: list[dict] = []
-        self.path: list[np.ndarray] = []  # the first tool point's true path [m]
-        self.reference_mm: float | None = None  # E0 exp(-k t), advanced with the gain in force
-        self.stop_reason: str | None = None
-        self.limited = False
-        self.configure(params)
-
-    def configure(self, params) -> None:
-        """Live parameters: gain, calibration errors, tolerance, time limit."""
-        self.params = dict(params)
-        self.arm.set_error(kinematic_error(params))
-        mm, deg = params["camera_error_mm"], params["camera_error_deg"]
-        self.T_world_cam_hat = hand_eye_estimate(self.fixed.T_world_cam, mm, deg)
-        self.T_ee_cam_hat = hand_eye_estimate(self.arm.T_ee_cam, mm, deg)
-
-    @property
-    def camera_error(self) -> bool:
-        return self.params["camera_error_mm"] > 0 or self.params["camera_error_deg"] > 0
-
-    def rate(self) -> float:
-        """The rate [1/s] at which the error should decay: ``exp(-rate t)``."""
-        return self.params["gain"]
-
-    @property
-    def moving(self) -> bool:
-        """Whether a motion is added to the law's (then the run does not stop at the goal)."""
-        return False
-
-    @abc.abstractmethod
-    def sense(self) -> Sample:
-        """Take the camera sample of this task."""
-
-    def settled(self, sample: Sample) -> bool:
-        return sample.error_mm < self.params["tolerance_mm"]
-
-    def rotation_deg(self) -> float:
-        """How far the hand has turned since the start [deg] (true)."""
-        return float(np.degrees(geo.rotation_angle(self.arm.T_world_ee()[:3, :3] @ self.R_start.T)))
-
-    def step(self, t: float, dt: float) -> None:
-        if self.stop_reason:
-            return
-        try:
-            s = self.sense()
-        except (ServoFault, ValueError) as err:
-            self.stop_reason = str(err)
-            return
-        if self.reference_mm is None:
-            self.reference_mm = s.error_mm if s.decaying_mm is None else s.decaying_mm
-        self.rows.append(
-            dict(
-                t=t,
-                error_mm=s.error_mm,
-                true_mm=s.true_mm,
-                reference_mm=self.reference_mm,
-                rotation_deg=self.rotation_deg(),
-                speed_mm_s=1e3 * s.speed,
-                limited=float(self.limited),
-                **s.extra,
-            )
-        )
-        self.path.append(self.tool_world().copy())
-        if self.settled(s):
-            self.stop_reason = "converged"
-            return
-        if t >= self.params["max_time_s"] - 1e-9:
-            why = ": the added motion ran that long" if self.moving else ""
-            self.stop_reason = f"max_time_s ({self.params['max_time_s']:g} s) reached{why}"
-            return
-        self.limited = self.arm.apply(s.screw, s.T_ee_frame, dt).limited
-        self.reference_mm *= float(np.exp(-self.rate() * dt))
-
-    @abc.abstractmethod
-    def tool_world(self) -> np.ndarray:
-        """Where the tool point(s) truly are [m], world frame."""
-
-    def column(self, name: str) -> np.ndarray:
-        return np.array([r[name] for r in self.rows], dtype=float)
-
-    def metrics(self, **columns: str) -> dict:
-        """How the run went: its stop, samples, time and, from the last row, ``columns``
-        (``{metric name: column}``)."""
-        out = {"stop_reason": self.stop_reason or "running", "samples": len(self.rows)}
-        if self.rows:
-            out["time_s"] = self.rows[-1]["t"]
-            out.update({name: self.rows[-1][column] for name, column in columns.items()})
-        return out
-
-
-def base_frame_on_hand(arm: ArmWithBelief) -> np.ndarray:
-    """The base frame seen from the hand through the believed kinematics, ``ê x_0``: a base
-    screw held in it is a constant screw about the base origin."""
-    return geo.inverse(arm.T_world_ee_believed())
-
-
-def check_in_view(camera: Camera, P_cam: np.ndarray, names: tuple[str, ...], which: str):
-    """Raise :class:`ServoFault` if one of the points (N,3, camera frame) is out of view."""
-    proj = camera.project(P_cam)
-    for i, name in enumerate(names):
-        if proj.behind[i] or proj.outside[i]:
-            raise ServoFault(f"{name} is out of the {which} camera's view")
-    return proj
 
 
 class PointToPoint(Station):
@@ -442,31 +242,8 @@ EQUATIONS = (
 )
 
 
-def station_loop(params, run: Station, draw, metrics) -> SceneLoop:
-    """The :class:`SceneLoop` of a :class:`Station` run (both lessons of IV-A)."""
-    loop = SceneLoop(params, draw, advance_station, PERIOD_S, 10_000_000, 10_000_000, metrics)
-    loop.state["run"] = run
-    return loop
-
-
 def build(params) -> SceneLoop:
     return station_loop(params, PointToPoint(params), draw_view, _metrics)
-
-
-def configure(loop: SceneLoop, params) -> None:
-    """Apply the live parameters (a :class:`Station` loop)."""
-    loop.params = dict(params)
-    loop.state["run"].configure(params)
-
-
-def advance_station(loop: SceneLoop, dt: float) -> None:
-    """One camera sample of the run; its row joins the loop's record (the run's CSV)."""
-    run: Station = loop.state["run"]
-    run.step(loop.t, dt)
-    if run.rows and (not loop.rows or loop.rows[-1]["t"] != run.rows[-1]["t"]):
-        loop.rows.append(dict(run.rows[-1]))
-    if run.stop_reason:
-        loop.stop(run.stop_reason)
 
 
 def _metrics(loop: SceneLoop) -> dict:
@@ -491,80 +268,6 @@ def predicted_end_mm(run: PointToPoint) -> float:
 
 
 # --- the camera image ----------------------------------------------------------------------
-
-
-def _pt(p) -> tuple[int, int]:
-    return (int(round(p[0] * 16)), int(round(p[1] * 16)))
-
-
-def camera_image(
-    camera: Camera, T_world_cam: np.ndarray, marks, lines=(), caption="", message=""
-) -> np.ndarray:
-    """A synthetic camera image (RGB): ``lines`` are ``(points_world (M,3), BGR, thickness)``
-    polylines, ``marks`` are ``(kind, point_world, BGR, label)`` with kind ring | dot | cross;
-    what is behind the camera or outside the image is left out."""
-    w, h = camera.intrinsics.resolution_px
-    img = np.empty((h, w, 3), np.uint8)
-    img[:] = BACKGROUND
-    T_cam_world = geo.inverse(T_world_cam)
-    for points, color, thickness in lines:
-        if len(points) > 1:
-            draw_polyline(img, camera.intrinsics, T_cam_world, np.asarray(points), color, thickness)
-    for kind, point, color, label in marks:
-        proj = camera.project(geo.transform_points(T_cam_world, np.asarray(point)[None]))
-        if proj.behind[0] or proj.outside[0]:
-            continue
-        c = _pt(proj.px[0])
-        if kind == "ring":
-            cv2.circle(img, c, 11 * 16, color, 2, cv2.LINE_AA, 4)
-        elif kind == "dot":
-            cv2.circle(img, c, 6 * 16, color, -1, cv2.LINE_AA, 4)
-        else:
-            r = 8 * 16
-            for a, b in (((-r, -r), (r, r)), ((-r, r), (r, -r))):
-                cv2.line(
-                    img,
-                    (c[0] + a[0], c[1] + a[1]),
-                    (c[0] + b[0], c[1] + b[1]),
-                    color,
-                    2,
-                    cv2.LINE_AA,
-                    4,
-                )
-        if label:
-            x, y = proj.px[0]
-            cv2.putText(
-                img,
-                label,
-                (int(x) + 12, int(y) - 10),
-                cv2.FONT_HERSHEY_SIMPLEX,
-                0.5,
-                color,
-                1,
-                cv2.LINE_AA,
-            )
-    if caption:
-        cv2.putText(
-            img,
-            caption,
-            (10, h - 14),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.55,
-            (230, 230, 230),
-            1,
-            cv2.LINE_AA,
-        )
-    if message:
-        cv2.putText(
-            img, message[:72], (10, 26), cv2.FONT_HERSHEY_SIMPLEX, 0.55, WARNING, 2, cv2.LINE_AA
-        )
-    return np.ascontiguousarray(img[:, :, ::-1])
-
-
-def arm_lines(arm: PandaArm, tool_world: np.ndarray) -> list:
-    """The arm as a stick figure for :func:`camera_image` (base, joints, hand, tool point)."""
-    skeleton = arm_skeleton_world(arm)[:-1]  # without the camera on the hand
-    return [(np.vstack([skeleton, tool_world[None]]), (200, 200, 200), 6)]
 
 
 def _image(run: PointToPoint, failed: str) -> np.ndarray:
@@ -596,11 +299,6 @@ LAWS = {
     ("eye-in-hand", "EOL"): "ᵉu3 = −k (ᵉP − ᵉx̂_c(ᶜŜ)), eq (23)",
     ("eye-in-hand", "ECL"): "ᵉu3 = −k ᵉx̂_c(ᶜP̂ − ᶜŜ), eq (25)",
 }
-
-
-def positive(values: np.ndarray) -> np.ndarray:
-    """The values, with those <= 0 as NaN (for a log-scale plot)."""
-    return np.where(values > 0, values, np.nan)
 
 
 def error_plots(run: Station, title: str) -> list[Plot]:
@@ -1033,7 +731,7 @@ LESSON = Lesson(
     params=PARAMS,
     steps=STEPS,
     build=build,
-    configure=configure,
+    configure=configure_station,
     checks=CHECKS,
     viewpoint=((1.05, 0.75, 1.1), (0.48, 0.0, 0.76)),  # facing the fixed camera
 )

@@ -108,9 +108,7 @@ def make_rig(params=None) -> StereoRig:
 
 def tool_points_ee(arm: PandaArm) -> np.ndarray:
     """P1 (tip), P2 (back: the fingertip point), P3 (crossbar), (3,3) in the hand frame [m]."""
-    model = arm.model
-    hand = model.frames[arm.ee_id].placement
-    tcp = (hand.inverse() * model.frames[model.getFrameId("panda_hand_tcp")].placement).translation
+    tcp = arm.point_in_hand("panda_hand_tcp")
     tip = tcp + [0.0, 0.0, ROD_M]
     return np.array([tip, tcp, (tip + tcp) / 2.0 + [CROSSBAR_M, 0.0, 0.0]])
 

@@ -1,31 +1,32 @@
 """Lesson 5f-ibvs-vs-pbvs: image-based and position-based servoing from the same start, side by
 side (tutorial V-F, with the calibration sensitivity of IV-D).
 
-Lesson 5d's IBVS (55) and lesson 4b's eye-in-hand PBVS (32)-(34) are built from the same start
-and the same goal image, stepped together (:class:`app.side_by_side.SideBySide`) and drawn in
-one scene: the IBVS camera (orange, with its image) and the PBVS camera (a purple ghost), both
-trails in one camera image. The calibration errors and the depth choices act on both laws as
-in their own lessons.
+Lesson 5d's IBVS (55) and lesson 4b's eye-in-hand PBVS (32)-(34) (the runs of
+:mod:`app.ibvs_run` and :mod:`app.pbvs_run`) are built from the same start and the same goal
+image, stepped together (:class:`app.side_by_side.SideBySide`) and drawn in one scene: the
+IBVS camera (orange, with its image) and the PBVS camera (a purple ghost), both trails in one
+camera image. The calibration errors and the depth choices act on both laws as in their own
+lessons.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from types import SimpleNamespace
 
 import cv2
 import numpy as np
 
 from app import geometry as geo
+from app import ibvs_run, pbvs_run
 from app.control.ibvs import ResolvedRateIbvs
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.param_table import borrow, resolve
+from app.pbvs_run import CAL, STATIONING
 from app.pose_loop import chord_deviation
+from app.pose_view import GHOST_COLOR, PoseView
 from app.render import SHIFT, SUB, Overlay, TargetRenderer
 from app.side_by_side import SideBySide
 from app.view import CameraView, ImagePanel, Plot, Polyline, View
-from lessons.s4b_pose_based import CAL, GHOST_COLOR, STATIONING, PoseView, ibvs_ee_path
-from lessons.s4b_pose_based import LESSON as PBVS
-from lessons.s5d_resolved_rate import LESSON as IBVS
 
 ID = "5f-ibvs-vs-pbvs"
 LABELS = ("IBVS", "PBVS")
@@ -38,9 +39,10 @@ PBVS_BGR = PBVS_COLOR[::-1]
 REFERENCES = ("goal image", "interpolated")
 
 
-def _as_in(lesson, name: str, **changes) -> Param:
-    """The parameter of that name in ``lesson`` (same range, unit, meaning), with ``changes``."""
-    return dataclasses.replace(lesson.param(name), **changes)
+def _as_in(run, name: str, **changes) -> Param:
+    """The parameter of that name in ``run.PARAMS`` (same range, unit, meaning), with
+    ``changes``."""
+    return borrow(run.PARAMS, name, **changes)
 
 
 PARAMS = (
@@ -53,16 +55,16 @@ PARAMS = (
         choices=("ideal", "panda"),
         live=False,
     ),
-    _as_in(IBVS, "start", help="pose of the target in the camera frame at the start, for both "
+    _as_in(ibvs_run, "start", help="pose of the target in the camera frame at the start, for both "
            "runs: x,y,z [m], rx,ry,rz [deg], R = Rx Ry Rz"),
-    _as_in(IBVS, "side"),
+    _as_in(ibvs_run, "side"),
     Param("gain", "float", 0.5, "K of IBVS (55) and k1 = k2 of PBVS (33)-(34)", "1/s", 0.0,
           10.0, 0.05),
-    _as_in(IBVS, "period"),
-    _as_in(IBVS, "depth", help="IBVS: the depths z in J: the true ones, those at the goal, or one "
-           "fixed value (PBVS estimates the whole pose instead)"),
-    _as_in(IBVS, "depth_value"),
-    _as_in(IBVS, "jacobian"),
+    _as_in(ibvs_run, "period"),
+    _as_in(ibvs_run, "depth", help="IBVS: the depths z in J: the true ones, those at the goal, or "
+           "one fixed value (PBVS estimates the whole pose instead)"),
+    _as_in(ibvs_run, "depth_value"),
+    _as_in(ibvs_run, "jacobian"),
     Param(
         "reference",
         "choice",
@@ -75,18 +77,18 @@ PARAMS = (
     ),
     Param("reference_time_s", "float", 8.0, "how long the interpolated f_d takes to reach "
           "the goal image", "s", 0.5, 60.0, 0.5, live=False),
-    _as_in(IBVS, "noise_px"),
-    _as_in(IBVS, "focal_error", help="relative error of the focal length both laws believe",
+    _as_in(ibvs_run, "noise_px"),
+    _as_in(ibvs_run, "focal_error", help="relative error of the focal length both laws believe",
            group=CAL),
-    _as_in(IBVS, "hand_eye_error_mm", help="translation error of the believed camera mount e_x_c "
+    _as_in(ibvs_run, "hand_eye_error_mm", help="translation error of the believed camera mount "
+           "e_x_c (both laws)", group=CAL),
+    _as_in(ibvs_run, "hand_eye_error_deg", help="rotation error of the believed camera mount e_x_c "
            "(both laws)", group=CAL),
-    _as_in(IBVS, "hand_eye_error_deg", help="rotation error of the believed camera mount e_x_c "
-           "(both laws)", group=CAL),
-    _as_in(IBVS, "tolerance_px", help="IBVS has converged when ||f_d - f|| is below this"),
-    _as_in(PBVS, "tolerance_mm", help="PBVS has converged when its estimated position error is "
+    _as_in(ibvs_run, "tolerance_px", help="IBVS has converged when ||f_d - f|| is below this"),
+    _as_in(pbvs_run, "tolerance_mm", help="PBVS has converged when its estimated position error is "
            "below this (and the rotation error below 0.05 deg)"),
-    _as_in(PBVS, "max_steps"),
-    _as_in(IBVS, "seed"),
+    _as_in(pbvs_run, "max_steps"),
+    _as_in(ibvs_run, "seed"),
 )  # fmt: skip
 
 EQUATIONS = (
@@ -118,14 +120,16 @@ _SHARED = ("robot", "side", "period", "noise_px", "focal_error", "hand_eye_error
 
 
 def ibvs_params(params) -> dict:
-    """Lesson 5d's parameters for this lesson's values."""
+    """Lesson 5d's run's parameters (:mod:`app.ibvs_run`) for this lesson's values."""
     own = ("start", "gain", "depth", "depth_value", "jacobian", "tolerance_px")
-    return IBVS.resolve({**{n: params[n] for n in _SHARED + own}, "goal": IBVS_GOAL})
+    return resolve(ibvs_run.PARAMS, {**{n: params[n] for n in _SHARED + own}, "goal": IBVS_GOAL})
 
 
 def pbvs_params(params) -> dict:
-    """Lesson 4b's parameters (eye-in-hand EOL, the same start) for this lesson's values."""
-    return PBVS.resolve(
+    """Lesson 4b's run's parameters (:mod:`app.pbvs_run`: eye-in-hand EOL, the same start) for
+    this lesson's values."""
+    return resolve(
+        pbvs_run.PARAMS,
         {
             **{n: params[n] for n in _SHARED},
             "setup": "eye-in-hand EOL",
@@ -135,24 +139,24 @@ def pbvs_params(params) -> dict:
             "k1": params["gain"],
             "k2": params["gain"],
             "tolerance_mm": params["tolerance_mm"],
-        }
+        },
     )
 
 
 def build(params) -> SideBySide:
     """Both loops from the same start, stepped together."""
-    ibvs = IBVS.build(ibvs_params(params))
+    ibvs = ibvs_run.build(ibvs_params(params))
     if params["reference"] == "interpolated":
         ibvs.controller = InterpolatedReference(ibvs, params["reference_time_s"])
-    pair = SideBySide(ibvs, PBVS.build(pbvs_params(params)), LABELS, PairView(ibvs.scene))
+    pair = SideBySide(ibvs, pbvs_run.build(pbvs_params(params)), LABELS, PairView(ibvs.scene))
     configure(pair, params)
     return pair
 
 
 def configure(pair: SideBySide, params) -> None:
     """The live parameters, to both loops."""
-    IBVS.configure(pair.first, ibvs_params(params))
-    PBVS.configure(pair.second, pbvs_params(params))
+    ibvs_run.configure(pair.first, ibvs_params(params))
+    pbvs_run.configure(pair.second, pbvs_params(params))
 
 
 class InterpolatedReference(ResolvedRateIbvs):
@@ -219,8 +223,8 @@ def hand_paths(pair: SideBySide) -> tuple[np.ndarray, np.ndarray]:
     """The hand (end-effector) positions (M,3) [m] of each run so far, world frame."""
     ibvs = pair.first
     T_cams = SimpleNamespace(T_cam_target=_samples(ibvs))
-    first = ibvs_ee_path(T_cams, ibvs.scene.T_world_target, ibvs.scene.device.T_ee_cam)
-    return first, PoseView._ee_path(pair.second)
+    first = ibvs_run.ibvs_ee_path(T_cams, ibvs.scene.T_world_target, ibvs.scene.device.T_ee_cam)
+    return first, PoseView.ee_path(pair.second)
 
 
 def camera_paths(pair: SideBySide) -> tuple[np.ndarray, np.ndarray]:

@@ -7,8 +7,8 @@ import pytest
 
 from app import geometry as geo
 from app.lesson import ParamError, get_lesson
+from app.pbvs_run import STARTS
 from app.robot import T_EE_CAM_DEFAULT
-from lessons.s4b_pose_based import STARTS
 
 LESSON = get_lesson("4b-pose-based")
 

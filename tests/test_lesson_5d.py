@@ -130,7 +130,7 @@ def test_goal_jacobian_follows_a_live_depth_change() -> None:
 
 def test_the_camera_calibrated_in_2e_serves_as_the_estimated_camera() -> None:
     """IBVS reaches the goal with what 2e's calibrations recovered (errors of a few mm)."""
-    from lessons.s5d_resolved_rate import calibrated_camera
+    from app.ibvs_run import calibrated_camera
 
     intrinsics, T_ee_cam = calibrated_camera(0.5)
     assert intrinsics != Intrinsics() and not np.allclose(T_ee_cam, T_EE_CAM_DEFAULT, atol=1e-4)
