@@ -14,6 +14,7 @@ A lesson module in ``lessons/`` defines ``LESSON = Lesson(...)`` with
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import importlib
 import pkgutil
@@ -35,7 +36,10 @@ __all__ = [
     "Step",
     "UnknownLesson",
     "all_lessons",
+    "borrow_param",
+    "find_param",
     "get_lesson",
+    "resolve_params",
 ]
 
 KINDS = ("float", "int", "choice", "bool", "pose")
@@ -137,6 +141,40 @@ class Param:
         return str(value)
 
 
+def find_param(params: tuple[Param, ...], name: str, owner: str) -> Param:
+    """The parameter called ``name`` among ``params`` (``owner``'s, for the message); a
+    :class:`ParamError` naming the close ones if there is none."""
+    for p in params:
+        if p.name == name:
+            return p
+    names = [p.name for p in params]
+    close = difflib.get_close_matches(name, names, n=3)
+    hint = f" (did you mean {', '.join(close)}?)" if close else ""
+    raise ParamError(f"{owner} has no parameter {name!r}{hint}; valid: {', '.join(names)}")
+
+
+def resolve_params(
+    params: tuple[Param, ...],
+    owner: str,
+    values: Mapping[str, Any] | None = None,
+    texts: Mapping[str, str] | None = None,
+) -> dict[str, Any]:
+    """Every parameter's value, in the table's order: its default, overridden by ``values``
+    (validated) and by parsed ``texts``."""
+    out = {p.name: p.default for p in params}
+    for name, value in (values or {}).items():
+        out[name] = find_param(params, name, owner).validate(value)
+    for name, text in (texts or {}).items():
+        out[name] = find_param(params, name, owner).parse(text)
+    return out
+
+
+def borrow_param(params: tuple[Param, ...], name: str, **changes: Any) -> Param:
+    """The parameter called ``name`` (same range, unit and meaning), with ``changes``: how a
+    table that is not a lesson's (a run two lessons build) lends a parameter to another."""
+    return dataclasses.replace(find_param(params, name, "the table"), **changes)
+
+
 @dataclass(frozen=True)
 class Equation:
     """An equation of the tutorial: its number there, LaTeX, and what it says."""
@@ -190,13 +228,7 @@ class Lesson:
     viewpoint: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     def param(self, name: str) -> Param:
-        for p in self.params:
-            if p.name == name:
-                return p
-        names = [p.name for p in self.params]
-        close = difflib.get_close_matches(name, names, n=3)
-        hint = f" (did you mean {', '.join(close)}?)" if close else ""
-        raise ParamError(f"{self.id} has no parameter {name!r}{hint}; valid: {', '.join(names)}")
+        return find_param(self.params, name, self.id)
 
     def defaults(self) -> dict[str, Any]:
         return {p.name: p.default for p in self.params}
@@ -205,12 +237,7 @@ class Lesson:
         self, values: Mapping[str, Any] | None = None, texts: Mapping[str, str] | None = None
     ) -> dict[str, Any]:
         """All parameter values: defaults, overridden by ``values`` and by parsed ``texts``."""
-        out = self.defaults()
-        for name, value in (values or {}).items():
-            out[name] = self.param(name).validate(value)
-        for name, text in (texts or {}).items():
-            out[name] = self.param(name).parse(text)
-        return out
+        return resolve_params(self.params, self.id, values, texts)
 
     def run(self, values: Mapping[str, Any] | None = None, **overrides: Any):
         """Build and run headless; the :class:`~app.trace.Trace`."""

@@ -19,9 +19,8 @@ from app import ibvs_run
 from app.calibration import hand_eye_estimate
 from app.camera import Camera, Intrinsics
 from app.configurations import look_at
-from app.lesson import Param, ParamError
+from app.lesson import Param, ParamError, borrow_param
 from app.loop import LoopSettings
-from app.param_table import borrow
 from app.pose_loop import ECL, PNP_METHODS, SETUPS, PoseScene, PoseServoLoop, PoseSettings
 from app.pose_view import PoseView
 
@@ -47,7 +46,7 @@ CAL = "calibration errors (what the estimate uses)"
 
 def _as_in_5d(name: str, **changes) -> Param:
     """Lesson 5d's run's parameter of that name (same range, unit and meaning), with ``changes``."""
-    return borrow(ibvs_run.PARAMS, name, **changes)
+    return borrow_param(ibvs_run.PARAMS, name, **changes)
 
 
 PARAMS = (

@@ -16,8 +16,7 @@ import numpy as np
 
 from app import geometry as geo
 from app import ibvs_run
-from app.lesson import Check, CheckResult, Equation, Lesson, Step
-from app.param_table import resolve
+from app.lesson import Check, CheckResult, Equation, Lesson, Step, resolve_params
 from app.pbvs_run import PARAMS, STARTS, build, configure
 from app.pose_loop import ECL, PoseScene, chord_deviation
 from app.pose_view import PoseView
@@ -184,7 +183,7 @@ CURVED_MM = 10.0  # IBVS's end-effector path strays farther than this from its c
 
 
 def _ibvs(**over):
-    params = resolve(ibvs_run.PARAMS, {"robot": "ideal", **over})
+    params = resolve_params(ibvs_run.PARAMS, ibvs_run.LESSON_ID, {"robot": "ideal", **over})
     loop = ibvs_run.build(params)
     T_world_target = loop.scene.T_world_target.copy()
     return loop.run(), T_world_target, loop.scene.device.T_ee_cam

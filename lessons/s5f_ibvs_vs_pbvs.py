@@ -19,8 +19,16 @@ import numpy as np
 from app import geometry as geo
 from app import ibvs_run, pbvs_run
 from app.control.ibvs import ResolvedRateIbvs
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.param_table import borrow, resolve
+from app.lesson import (
+    Check,
+    CheckResult,
+    Equation,
+    Lesson,
+    Param,
+    Step,
+    borrow_param,
+    resolve_params,
+)
 from app.pbvs_run import CAL, STATIONING
 from app.pose_loop import chord_deviation
 from app.pose_view import GHOST_COLOR, PoseView
@@ -42,7 +50,7 @@ REFERENCES = ("goal image", "interpolated")
 def _as_in(run, name: str, **changes) -> Param:
     """The parameter of that name in ``run.PARAMS`` (same range, unit, meaning), with
     ``changes``."""
-    return borrow(run.PARAMS, name, **changes)
+    return borrow_param(run.PARAMS, name, **changes)
 
 
 PARAMS = (
@@ -122,14 +130,19 @@ _SHARED = ("robot", "side", "period", "noise_px", "focal_error", "hand_eye_error
 def ibvs_params(params) -> dict:
     """Lesson 5d's run's parameters (:mod:`app.ibvs_run`) for this lesson's values."""
     own = ("start", "gain", "depth", "depth_value", "jacobian", "tolerance_px")
-    return resolve(ibvs_run.PARAMS, {**{n: params[n] for n in _SHARED + own}, "goal": IBVS_GOAL})
+    return resolve_params(
+        ibvs_run.PARAMS,
+        ibvs_run.LESSON_ID,
+        {**{n: params[n] for n in _SHARED + own}, "goal": IBVS_GOAL},
+    )
 
 
 def pbvs_params(params) -> dict:
     """Lesson 4b's run's parameters (:mod:`app.pbvs_run`: eye-in-hand EOL, the same start) for
     this lesson's values."""
-    return resolve(
+    return resolve_params(
         pbvs_run.PARAMS,
+        pbvs_run.LESSON_ID,
         {
             **{n: params[n] for n in _SHARED},
             "setup": "eye-in-hand EOL",
