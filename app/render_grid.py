@@ -24,9 +24,8 @@ import cv2
 import numpy as np
 
 from app.camera import Intrinsics
-from app.image_marks import draw_marks  # noqa: F401 (its old home; callers move)
 
-__all__ = ["Chessboard", "GridRenderer", "draw_marks"]  # draw_marks: app.image_marks
+__all__ = ["Chessboard", "GridRenderer"]
 
 WALL = 80  # grey level behind the board
 DARK, LIGHT = 25, 235  # grey levels of the squares

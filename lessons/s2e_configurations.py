@@ -32,8 +32,8 @@ from app.calibration_workcell import (
 )
 from app.camera import Camera, Intrinsics
 from app.configurations import CONFIGURATIONS, Workcell, arm_skeleton_world, draw_polyline
+from app.image_marks import draw_marks
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.render_grid import draw_marks
 from app.scene_loop import SceneLoop
 from app.view import CameraView, Frame, ImagePanel, Plot, Polyline, TexturedPlane, View
 

@@ -37,9 +37,9 @@ from app.estimation.ekf import EkfSettings, PoseEkf
 from app.estimation.ellipse_pose import CirclePose, circle_poses
 from app.estimation.jitter_lag import jitter, lag
 from app.estimation.stereo import Triangulation
+from app.image_marks import draw_marks
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
 from app.render import Overlay, TargetRenderer
-from app.render_grid import draw_marks
 from app.scene import square_target
 from app.scene_loop import SceneLoop
 from app.stereo_rig import RigCamera, StereoRig
