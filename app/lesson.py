@@ -267,9 +267,11 @@ def all_lessons() -> dict[str, Lesson]:
 
 
 def _catalogue_key(lesson_id: str) -> tuple:
+    """Lessons sort by the id's head (its section, "4a" before "10a"); within one head the
+    sort is stable, so module-file order decides (s4a1_... before s4a2_...)."""
     head = lesson_id.split("-", 1)[0]
     digits = "".join(c for c in head if c.isdigit())
-    return (int(digits or 0), head, lesson_id)
+    return (int(digits or 0), head)
 
 
 def get_lesson(lesson_id: str) -> Lesson:

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from app.lesson import ParamError, get_lesson
-from lessons import s4a_point_to_line as s4l
-from lessons import s4a_point_to_point as s4p
+from lessons import s4a1_point_to_point as s4p
+from lessons import s4a2_point_to_line as s4l
 
 P2P = get_lesson("4a-point-to-point")
 P2L = get_lesson("4a-point-to-line")

@@ -39,3 +39,22 @@ def test_a_declaration_missing_what_its_input_needs_is_refused() -> None:
         Param("gain", "float", 1.0, "no range, no step")
     with pytest.raises(ValueError, match="choices"):
         Param("mode", "choice", "a", "no choices")
+
+
+# The catalogue's fixed ids, in the tutorial's order (/work/shared/LESSONS.md).
+CATALOGUE = (
+    "2a-transforms", "2b-velocity", "2c-projection", "2d-features", "2e-configurations",
+    "3-architectures", "4a-point-to-point", "4a-point-to-line", "4b-pose-based",
+    "4c-estimation", "4d-calibration-sensitivity", "5a-image-jacobian",
+    "5c-inverse-and-null-space", "5d-resolved-rate", "5e-stereo-point", "5e-stereo-line",
+    "5f-ibvs-vs-pbvs", "6a-edge-tracking", "6b-ssd-tracking", "6c-prediction",
+    "6d-choosing-a-tracker", "7-dynamics", "7-moving-targets", "7-open-problems",
+)  # fmt: skip
+
+
+def test_the_lessons_are_the_catalogues_in_its_order() -> None:
+    """The picker and `vservo lessons` follow the tutorial: every id is the catalogue's, and
+    they come in the catalogue's order (within a section, by module file name)."""
+    ids = list(all_lessons())
+    assert set(ids) <= set(CATALOGUE), set(ids) - set(CATALOGUE)
+    assert ids == [i for i in CATALOGUE if i in ids]
