@@ -10,6 +10,9 @@ from app.view import Plot
 
 __all__ = ["LivePlots"]
 
+# A chart made from fewer points has an undefined x range, and uPlot (viser 1.x's client) keeps
+# it undefined through every later update of a visible chart: the line is never drawn.
+MIN_POINTS = 2
 COLORS = ("#d62728", "#2ca02c", "#1f77b4", "#ff9896", "#98df8a", "#aec7e8", "#9467bd", "#8c564b")
 
 
@@ -37,6 +40,8 @@ class LivePlots:
     def update(self, plots: list[Plot]) -> None:
         names = set()
         for order, plot in enumerate(plots):
+            if len(plot.x) < MIN_POINTS:
+                continue  # no chart yet, or the run was reset: made again when data comes
             names.add(plot.name)
             labels = tuple((label, *color) for label, _, *color in plot.series)
             data = (plot.x, *(values for _, values, *_ in plot.series))

@@ -1,0 +1,49 @@
+"""Live charts (app/ui/plots.py): made only from data that gives them a range."""
+
+from __future__ import annotations
+
+import contextlib
+
+import numpy as np
+
+from app.ui.plots import LivePlots
+from app.view import Plot
+
+
+class FakeChart:
+    def __init__(self, data):
+        self.data = data
+        self.removed = False
+
+    def remove(self) -> None:
+        self.removed = True
+
+
+class FakeGui:
+    def __init__(self):
+        self.made: list[FakeChart] = []
+
+    def add_uplot(self, data, **_):
+        self.made.append(FakeChart(data))
+        return self.made[-1]
+
+
+def _plot(n: int) -> Plot:
+    return Plot("e", np.arange(n) * 0.04, (("e", np.linspace(100.0, 1.0, n)),), log_y=True)
+
+
+def test_a_chart_waits_for_two_points_and_is_made_again_after_a_reset() -> None:
+    """uPlot keeps the undefined x range of a chart made from 0 or 1 points through every
+    later update of a visible chart (seen in the browser: an empty chart all run long)."""
+    gui = FakeGui()
+    plots = LivePlots(gui, contextlib.nullcontext())
+    plots.update([_plot(0)])
+    plots.update([_plot(1)])
+    assert gui.made == []
+    plots.update([_plot(2)])
+    plots.update([_plot(30)])
+    assert len(gui.made) == 1 and len(gui.made[0].data[0]) == 30
+    plots.update([_plot(0)])  # Reset: the run starts again
+    assert gui.made[0].removed and not plots.charts
+    plots.update([_plot(3)])
+    assert len(gui.made) == 2 and len(gui.made[1].data[0]) == 3
