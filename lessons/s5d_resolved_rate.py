@@ -62,7 +62,9 @@ STEPS = (
         "How fast a dot moves when the camera moves is eq (47): the translation columns are "
         "divided by the depth z of the point. So the law needs z, which one image does not "
         "give. Here you can use the true depths, the depths at the goal, or one fixed guess.",
-        "Set depth = fixed and depth_value = 2 m: the run still converges, only its speed changes.",
+        "Set depth = fixed and depth_value = 2 m: the run still converges (here in as many "
+        "samples), but the dots no longer travel straight lines: with z too large the "
+        "translation columns are too small, and the law turns the camera more than it should.",
         lambda loop, p: p["depth"] == "fixed" and loop.converged,
     ),
     Step(
@@ -78,9 +80,12 @@ STEPS = (
         "With J evaluated at the current features and true depths, the law makes "
         "e_dot = -K e: every dot travels a straight line to its ring, while the camera's 3D "
         "path is curved.",
-        "Switch robot to ideal and look at the image trails; then back to the Panda.",
+        "Switch robot to ideal and play: the trails are as straight as with the Panda, whose "
+        "resolved rate realises the commanded screw that closely.",
         lambda loop, p: (
-            loop.converged and loop.trace().metrics().get("image_straightness", 0.0) > 0.99
+            p["robot"] == "ideal"
+            and loop.converged
+            and loop.trace().metrics().get("image_straightness", 0.0) > 0.99
         ),
     ),
     Step(
@@ -88,8 +93,10 @@ STEPS = (
         "The error is measured in the image, against an image taken with the same camera. A "
         "wrong focal length or principal point changes the path, not the end: when e = 0 the "
         "camera is at the goal.",
-        "Set focal_error = 0.2 (20 %) and a hand-eye error of 10 mm and 5 deg: the final "
-        "image and pose errors are still zero. Or set estimated_camera = calibrated (2e): "
+        "Set focal_error = 0.2 (20 %) and a hand-eye error of 10 mm and 5 deg: the path "
+        "bends, and the run still ends at the goal, as close as the 0.5 px tolerance allows "
+        "(`vservo run` prints the final pose error: under a millimetre with or without the "
+        "errors). Or set estimated_camera = calibrated (2e): "
         "the controller then believes the camera that lesson 2e's calibrations recovered.",
         lambda loop, p: (
             (abs(p["focal_error"]) >= 0.15 or p["estimated_camera"] != "error sliders")

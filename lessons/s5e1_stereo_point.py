@@ -216,8 +216,8 @@ STEPS = (
         "Four numbers for three",
         "Two cameras each see the point at (u, v): four image coordinates for a point that "
         "has only three degrees of freedom. The readout shows the stacked 4x6 Jacobian of "
-        "the error (56), e = f − f_d: three singular values are non-zero, three are at "
-        "rounding level — **rank 3**.",
+        "the error (56), e = f − f_d: three of its four singular values are non-zero, the "
+        "fourth is at rounding level — **rank 3**.",
         "Press Play with features = all 4 and watch the point reach the red ring in both "
         "images (the 3D error falls below 0.1 mm).",
         lambda loop, p: p["features"] == "all 4" and loop.converged,

@@ -98,6 +98,10 @@ def test_guided_steps_are_reachable() -> None:
         "Delay and gain": {"delay_frames": 3, "gain": 6.0, "robot": "ideal"},
     }
     assert set(tries) == {s.title for s in LESSON.steps}
+    defaults = LESSON.defaults()
+    played = LESSON.build(defaults)
+    played.run()  # pressing Play is all the first step asks; the others ask for more
+    assert [s.title for s in LESSON.steps if s.done(played, defaults)] == ["Teach by showing"]
     for step in LESSON.steps:
         params = LESSON.resolve(tries[step.title])
         loop = LESSON.build(params)
