@@ -207,7 +207,8 @@ def _readout(loop: SceneLoop, sol: dict) -> str:
     p = loop.params
     lines = [f"**{_case(sol['k'])}**", "", "J: the camera-motion Jacobian, −(47) per point "
              "(the camera moves, the points are static); its null space is that of (47).", "",
-             f"singular values of J: {_vec(sol['sv'], '.4g')} · condition number "
+             f"singular values of J (mixed units: m of image per m and per rad of camera "
+             f"motion): {_vec(sol['sv'], '.4g')} · condition number "
              f"**{sol['cond']:.4g}**", ""]  # fmt: skip
     if "fault" in sol:
         lines += [f"J⁺ cannot be formed: {sol['fault']}"]
@@ -237,10 +238,14 @@ def _readout(loop: SceneLoop, sol: dict) -> str:
         lines += ["", "(I − J⁺J) b is zero here (k ≥ m, or b = 0): no null space, the camera "
                   "stays"]  # fmt: skip
     elif p["vector"] != "none":
-        lines += ["", f"moving along **{p['vector']}**: s = {loop.state.get('s', 0.0):+.3f} "
-                  f"rad · the first point's largest image drift so far "
-                  f"**{loop.state.get('drift_px', 0.0):.3g} px** (second-order prediction at "
-                  f"s = amount: {predicted_drift_px(p):.3g} px)"]  # fmt: skip
+        moving = (f"moving along **{p['vector']}**: s = {loop.state.get('s', 0.0):+.3f} rad · "
+                  f"the first point's largest image drift so far "
+                  f"**{loop.state.get('drift_px', 0.0):.3g} px**")  # fmt: skip
+        if p["vector"] == "n4 printed":  # not in the null space: the drift is first order
+            moving += " (J n ≠ 0: the point moves at first order, with the camera)"
+        else:
+            moving += f" (second-order prediction at s = amount: {predicted_drift_px(p):.3g} px)"
+        lines += ["", moving]
     return "\n".join(lines)
 
 
@@ -362,7 +367,8 @@ STEPS = (
         "J n = 0 says the image does not move *at first order*. n1 to n4 alone keep the point "
         "exactly still, but a mix of a translation along the ray and a rotation drifts at "
         "second order: the drift grows with amount², as the readout predicts.",
-        "Set vector = n1 + n3, play, then halve amount: the drift falls to a quarter.",
+        "Set vector = n1 + n3, play, then halve amount: the predicted drift falls to a "
+        "quarter, the measured one to about a fifth (the third-order terms shrink faster).",
         lambda loop, p: p["vector"] == "n1 + n3" and _moved(loop),
     ),
     Step(
