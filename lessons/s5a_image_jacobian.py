@@ -313,20 +313,22 @@ def readout(a: Analysis) -> str:
     )
     outside = int(np.sum(~a.in_image))
     if outside:
-        head += f"{outside} of the stacked points lie outside the image (not drawn).\n\n"
+        verb = "lies" if outside == 1 else "lie"
+        head += f"{outside} of the stacked points {verb} outside the image (not drawn).\n\n"
     lines = []
     for cols, unit in ((slice(0, 3), "per m/s"), (slice(3, 6), "per rad/s")):
         names = COLUMN_NAMES[cols]
         lines.append(" " + "".join(f"{c:>9}" for c in names) + f"   [mm/s {unit}]")
         for name, row in zip(("u", "v"), J_mm[:, cols], strict=True):
             lines.append(name + "".join(_num(x) for x in row))
-    lines.append(f"λ/z = {1e3 * abs(a.J[0, 0]):.3f} mm per m")
+    lines.append(f"J[u, Tx] = ±λ/z = {1e3 * a.J[0, 0]:+.3f} mm per m")
     n = a.stacked.shape[0] // 2
     sv = ", ".join(f"{1e3 * s:.3g}" for s in a.singular_values)
     stack = (
         "\n\nThe translation columns carry 1/z, the rotation columns do not depend on z."
         f"\n\n**Stack (48)** of k/2 = {n} point{'s' if n > 1 else ''}: J is {2 * n} x 6, "
-        f"rank {a.rank} (at most min(k, 6) = {min(2 * n, 6)}); singular values [mm]: {sv}"
+        f"rank {a.rank} (at most min(k, 6) = {min(2 * n, 6)}); singular values (mixed units, "
+        f"mm/s per m/s and per rad/s): {sv}"
     )
     if a.rank < 6:
         stack += f"; {6 - a.rank} direction(s) of motion leave every image point still"
@@ -363,7 +365,8 @@ def draw(loop: SceneLoop) -> View:
         points=points,
         images=[ImagePanel("jacobian fields", image, caption)],
         readout=readout(a),
-        metric=f"λ/z = {1e3 * m['lambda_over_z']:+.3f} mm/m; stacked J {int(m['J_rows'])} x 6, "
+        metric=f"J[u, Tx] = ±λ/z = {1e3 * m['lambda_over_z']:+.3f} mm/m; "
+        f"stacked J {int(m['J_rows'])} x 6, "
         f"rank {int(m['rank'])}",
     )
     loop.state["drawn"], loop.state["view"] = a, view
@@ -418,7 +421,8 @@ STEPS = (
         "The rotation columns have no z at all. This is why IBVS needs an estimate of the "
         "depth of each point (Section V-F).",
         "Set column = all six and z_m = 2: the top row (T) of arrows halves, the bottom row "
-        "(Ω) stays; λ/z reads 4.000 mm per m and the rotation columns of J keep their values.",
+        "(Ω) stays; J[u, Tx] = λ/z reads +4.000 mm per m and the rotation columns of J keep "
+        "their values.",
         lambda loop, p: p["z_m"] >= 2.0 and abs(_m(loop)["lambda_over_z"]) <= 0.004 + 1e-12,
     ),
     Step(
@@ -435,7 +439,8 @@ STEPS = (
         "k/2 points give k equations: stack their 2 x 6 Jacobians, each with its own depth. "
         "One point gives rank 2 (four motions leave it still), two give rank 4, three "
         "points in general position give rank 6: every camera motion changes the image.",
-        "Set n_points = 3: the stacked J is 6 x 6 with rank 6.",
+        "Set n_points = 3: the readout's stack line says J is 6 x 6 with rank 6 (the "
+        "matrix above stays the first point's 2 x 6).",
         lambda loop, p: p["n_points"] == 3 and _m(loop)["rank"] == 6,
     ),
 )
