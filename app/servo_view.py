@@ -92,16 +92,30 @@ class ServoView:
                     tuple((f"z{i + 1} [m]", depth[:, i]) for i in range(n)),
                 ),
             ],  # fmt: skip
-            metric=f"‖e‖ = {self.error_now():.2f} px (tolerance {loop.tolerance_px:.3g} px)",
+            metric=self.metric(),
         )
 
     def error_now(self) -> float:
-        """||f_d - f|| [px]: of the latest sample, or before the first at the current pose."""
+        """||f_d - f|| [px]: of the latest sample, or before the first at the current pose
+        (NaN when a point is behind the camera there: it has no image)."""
         errors = self.loop.recorder.rows["error_norm"]
         if errors:
             return float(errors[-1])
-        error = self.loop.controller.desired_px - self.loop.scene.observe().projection.px
+        proj = self.loop.scene.observe().projection
+        if proj.behind.any():
+            return float("nan")
+        error = self.loop.controller.desired_px - proj.px
         return float(np.sqrt(np.sum(error * error)))
+
+    def metric(self) -> str:
+        """The status line's number: ||e|| and the tolerance, or why there is none yet."""
+        error = self.error_now()
+        if not np.isfinite(error):
+            behind = np.flatnonzero(self.loop.scene.observe().projection.behind)
+            if not self.loop.recorder.rows["error_norm"] and behind.size:
+                return f"‖e‖ undefined: point {int(behind[0])} is behind the camera"
+            return "‖e‖ undefined"
+        return f"‖e‖ = {error:.2f} px (tolerance {self.loop.tolerance_px:.3g} px)"
 
     def _points_world(self) -> np.ndarray:
         scene = self.loop.scene

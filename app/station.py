@@ -195,8 +195,10 @@ class Station(abc.ABC):
             self.stop_reason = "converged"
             return
         if t >= self.params["max_time_s"] - 1e-9:
-            why = ": the added motion ran that long" if self.moving else ""
-            self.stop_reason = f"max_time_s ({self.params['max_time_s']:g} s) reached{why}"
+            limit = f"max_time_s ({self.params['max_time_s']:g} s)"
+            self.stop_reason = (
+                f"done: the added motion ran for {limit}" if self.moving else f"{limit} reached"
+            )
             return
         self.limited = self.arm.apply(s.screw, s.T_ee_frame, dt).limited
         self.reference_mm *= float(np.exp(-self.rate() * dt))

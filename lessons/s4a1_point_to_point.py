@@ -377,7 +377,8 @@ def draw_view(loop: SceneLoop) -> View:
         f"**{camera} camera, {endpoint}, {screw}**: {LAWS[(camera, endpoint)]}"
         + ("; then u = A(P)⁺ u3, eq (27)" if screw != "3-DOF" and camera == "fixed" else "")
         + ("; then ᵉu = A(ᵉP)⁺ ᵉu3, eq (28)" if screw != "3-DOF" and camera != "fixed" else ""),
-        f"error the controller sees ‖E‖ = {now_err:.3f} mm; true ‖P − S‖ = {now_true:.3f} mm",
+        (f"error the controller sees ‖E‖ = {now_err:.3f} mm; " if last else "")
+        + f"true ‖P − S‖ = {now_true:.3f} mm",
     ]
     if endpoint == "EOL":
         if camera == "fixed":
@@ -415,7 +416,8 @@ def draw_view(loop: SceneLoop) -> View:
         images=[ImagePanel("camera", image, "what the camera in use sees")],
         plots=error_plots(run, "‖E‖ and ‖P − S‖"),
         readout="\n\n".join(lines_md),
-        metric=f"‖P − S‖ = {now_true:.2f} mm (controller sees {now_err:.2f} mm)",
+        metric=f"‖P − S‖ = {now_true:.2f} mm"
+        + (f" (controller sees {now_err:.2f} mm)" if last else " (press Play)"),
     )
 
 

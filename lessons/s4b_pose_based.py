@@ -105,7 +105,7 @@ STEPS = (
     Step(
         "A straight line in 3D",
         "With both gains on, e's origin always heads for e\\*'s: its path (orange) is the "
-        "straight green line, whatever the rotation does. The dots in the image are not "
+        "thin green line to e\\*, whatever the rotation does. The dots in the image are not "
         "asked to do anything, and their trails **curve**. (Lesson 5d's IBVS, from this same "
         "start, draws straight image trails and a curved 3D path.)",
         "Reset with k1 = k2 = 1 and play to the end: the readout says how far the path "

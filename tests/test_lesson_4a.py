@@ -173,3 +173,9 @@ def test_the_readout_shows_the_rank_of_the_constraint() -> None:
         assert f"rank {rank}" in loop.view().readout
         names = {a.name for a in loop.view().arrows}
         assert {"free: slide along the line", "free: turn about the line"} <= names
+
+
+def test_before_play_no_nan_is_shown() -> None:
+    for lesson in (P2P, get_lesson("4a-point-to-line")):
+        view = lesson.build(lesson.defaults()).view()
+        assert "nan" not in view.metric and "nan" not in view.readout, lesson.id

@@ -144,3 +144,9 @@ def test_the_camera_calibrated_in_2e_serves_as_the_estimated_camera() -> None:
     ).metrics()  # fmt: skip
     assert metrics["converged"]
     assert metrics["final_position_error_mm"] < 0.05 and metrics["final_rotation_error_deg"] < 0.01
+
+
+def test_before_play_a_point_behind_the_camera_is_said_not_shown_as_nan() -> None:
+    loop = LESSON.build(LESSON.resolve({"start": "0,0,-1,0,0,0"}))
+    metric = loop.view().metric
+    assert "behind the camera" in metric and "nan" not in metric
