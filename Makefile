@@ -1,5 +1,5 @@
 # Two commands, each doing its own setup in .venv (only Python 3.11 and make needed):
-#   make run    set up, then start the browser course
+#   make run    set up, then start the browser course (ARGS="--no-browser --port 8091" passes options)
 #   make test   set up, then lint and run the whole test suite
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
@@ -8,13 +8,14 @@ BIN := $(VENV)/bin
 .PHONY: run test bench lint format clean
 
 $(BIN)/.installed: pyproject.toml
+	@echo "Setting up $(VENV): the first time this downloads viser, pinocchio and OpenCV (a few minutes)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@
 
 run: $(BIN)/.installed
-	$(BIN)/vservo
+	$(BIN)/vservo serve $(ARGS)
 
 test: $(BIN)/.installed
 	$(BIN)/ruff check .
