@@ -132,9 +132,14 @@ class View:
     metric: str = ""  # the number that says how the run goes, for the status line
 
 
-def markdown_matrix(M: np.ndarray, digits: int = 3) -> str:
-    """A readout table of the numbers of ``M`` (signed, ``digits`` decimals, no header text)."""
+SCREW_COLUMNS = ("Tx", "Ty", "Tz", "ωx", "ωy", "ωz")  # what a Jacobian's 6 columns act on
+
+
+def markdown_matrix(M: np.ndarray, digits: int = 3, columns: tuple[str, ...] = ()) -> str:
+    """A readout table of the numbers of ``M`` (signed, ``digits`` decimals) under the column
+    names ``columns`` (plain text; none: an empty header row, which markdown needs)."""
     M = np.atleast_2d(np.asarray(M, dtype=float))
-    header = "|" + " |" * M.shape[1] + "\n|" + "---|" * M.shape[1]
+    names = columns or ("",) * M.shape[1]
+    header = "| " + " | ".join(names) + " |\n|" + "---|" * M.shape[1]
     rows = ["| " + " | ".join(f"{x:+.{digits}f}" for x in row) + " |" for row in M]
     return "\n".join([header, *rows])

@@ -14,7 +14,7 @@ from app import geometry as geo
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
 from app.robot import T_EE_CAM_DEFAULT, IdealDevice, PandaArm, panda_home_T_world_ee
 from app.scene_loop import SceneLoop
-from app.view import ArrowSet, Frame, Plot, PointSet, Polyline, View, markdown_matrix
+from app.view import SCREW_COLUMNS, ArrowSet, Frame, Plot, PointSet, Polyline, View, markdown_matrix
 
 ID = "2b-velocity"
 ARROW_COLOR = (220, 40, 40)
@@ -126,7 +126,7 @@ def _draw(loop: SceneLoop) -> View:
     fmt = lambda x: " ".join(f"{c:+.3f}" for c in x)  # noqa: E731
     readout = (
         f"**A(P)** of the {loop.params['point']}, P = [{fmt(P_world[chosen])}] m in the base "
-        f"(14):\n\n{markdown_matrix(A)}\n\n"
+        f"(14):\n\n{markdown_matrix(A, 3, SCREW_COLUMNS)}\n\n"
         f"Ṗ = A(P) ṙ = [{fmt(A @ xi)}] m/s\n\n"
         f"**the screw in the base**: T = [{fmt(xi[:3])}] m/s, Ω = [{fmt(np.degrees(xi[3:]))}] "
         f"deg/s\n\n**in the end-effector**: T = [{fmt(xi_e[:3])}] m/s, Ω = "

@@ -22,7 +22,7 @@ from app.image_marks import draw_image_line, draw_marks
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
 from app.scene_loop import SceneLoop
 from app.stereo_rig import StereoRig
-from app.view import Frame, Plot, PointSet, Polyline, View, markdown_matrix
+from app.view import SCREW_COLUMNS, Frame, Plot, PointSet, Polyline, View, markdown_matrix
 
 ID = "5e-stereo-point"
 RIG_CENTRE = (1.3, 0.0, 0.8)  # [m] world
@@ -162,7 +162,7 @@ def _draw(loop: SceneLoop) -> View:
         fmt = lambda s: ", ".join(f"{x:.3e}" for x in s)  # noqa: E731
         readout = (
             f"**the stacked Jacobian** (47 stacked), 4x6, base frame [u, v in m]:\n\n"
-            f"{markdown_matrix(J6, 4)}\n\n"
+            f"{markdown_matrix(J6, 4, SCREW_COLUMNS)}\n\n"
             f"singular values: {fmt(s6)} — rank {int(np.sum(s6 > 1e-9 * s6[0]))}\n\n"
             f"the law's {'4' if loop.params['features'] == 'all 4' else '3'}x3 translation "
             f"block: singular values {fmt(s3)}\n\n"
@@ -227,7 +227,8 @@ STEPS = (
         "The fourth coordinate is not free: camera 2 must see the point on the **epipolar "
         "line** of camera 1's measurement (blue). x2ᵀ E x1 = 0, and the readout shows it "
         "stays at rounding level all the way.",
-        "Set goal_z = 0.5 (m) and play: in camera 2 the green dot rides the blue line, which "
+        "Set goal_z = 0.5 (m) and play (speed x0.25 to watch it): in camera 2 the green dot "
+        "rides the blue line, which "
         "turns as the point moves; when the point arrives, the red ring sits on it too.",
         lambda loop, p: abs(p["goal_z"] - 0.38) > 1e-9 and loop.k > 10,
     ),

@@ -25,7 +25,7 @@ from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, 
 from app.robot import PandaArm
 from app.scene_loop import SceneLoop
 from app.stereo_rig import StereoRig
-from app.view import Frame, Plot, PointSet, Polyline, View, markdown_matrix
+from app.view import SCREW_COLUMNS, Frame, Plot, PointSet, Polyline, View, markdown_matrix
 
 ID = "5e-stereo-line"
 PERIOD_S = 0.04  # [s] a 25 Hz camera
@@ -333,7 +333,7 @@ def _readout(loop: SceneLoop, sight: Sight, P: np.ndarray) -> str:
         f"|---|---|---|---|---|\n{rows}\n\n"
         f"**the Jacobian (59)** / λ³, {J.shape[0]}x6, for the tool screw "
         f"[Tx Ty Tz ωx ωy ωz] about the tip in base axes:\n\n"
-        f"{markdown_matrix(J / lam3[:, None], 3)}\n\n"
+        f"{markdown_matrix(J / lam3[:, None], 3, SCREW_COLUMNS)}\n\n"
         f"(rotations about the tip do not move it: P1's rows have no rotation part)\n\n"
         f"singular values / λ³: {', '.join(f'{x / lam3[0]:.2e}' for x in s)} — "
         f"**rank {rank}** of {J.shape[0]} (below 1e-6 of the largest counts as zero)\n\n"
