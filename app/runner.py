@@ -71,7 +71,7 @@ class Snapshot:
         else:
             state = f"stopped: {self.stop_reason}"
         metric = f"{self.view.metric} · " if self.view.metric else ""
-        return f"t = {self.t:.2f} s · k = {self.k} · {metric}{state}"
+        return f"t = {self.t:.2f} s · sample {self.k} · {metric}{state}"
 
 
 class LessonRunner:

@@ -103,7 +103,7 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     page.get_by_role("button", name="Pause").click()
     page.get_by_role("button", name="Reset").click()
     poll(lambda: runner.revision == 2 and runner.loop.k == 0, "the reset", page=page)
-    expect(page.get_by_text("k = 0 ·", exact=False)).to_be_visible()
+    expect(page.get_by_text("sample 0 ·", exact=False)).to_be_visible()
 
     # The trace downloads as CSV.
     page.get_by_role("button", name="Step").click()
