@@ -26,7 +26,8 @@ def _options(plot: Plot) -> dict:
     for i, (label, _, *color) in enumerate(plot.series):
         stroke = "#" + bytes(int(c) for c in color[0]).hex() if color else COLORS[i % len(COLORS)]
         series.append({"label": label, "stroke": stroke, "width": 2})
-    return {"series": tuple(series), "scales": scales}
+    # Room above the plot area: the top y tick label ("1,000") is drawn half above it.
+    return {"series": tuple(series), "scales": scales, "padding": (12, 12, 0, 0)}
 
 
 class LivePlots:
