@@ -222,11 +222,18 @@ class PandaArm:
         Damped least squares on the frame Jacobian ``Ad(T_frame_ee) J_ee``, then a uniform
         scale that keeps every joint within its velocity limit (the direction is kept).
         """
+        return self._resolve(
+            screw, geo.adjoint(geo.inverse(T_ee_frame)), self.damping**2 * np.eye(6)
+        )
+
+    def _resolve(self, screw: np.ndarray, Ad_frame_ee: np.ndarray, damping_I: np.ndarray):
+        """:meth:`joint_velocities` given ``adjoint(inverse(T_ee_frame))`` and ``d^2 I``
+        (constant over one :meth:`apply`: computed once there)."""
         J_ee = pin.computeFrameJacobian(self.model, self.data, self._q, self.ee_id, pin.LOCAL)
-        J = geo.adjoint(geo.inverse(T_ee_frame)) @ J_ee
+        J = Ad_frame_ee @ J_ee
         JJt = J @ J.T
         sigma_min = float(np.sqrt(max(np.linalg.eigvalsh(JJt)[0], 0.0)))
-        damped = JJt + self.damping**2 * np.eye(6)
+        damped = JJt + damping_I
         dq = J.T @ np.linalg.solve(damped, screw)
         if self.posture_gain > 0 and sigma_min > 10 * self.damping:
             # Redundancy: move toward home along the exact null space of J (7 joints, 6 DOF).
@@ -246,8 +253,10 @@ class PandaArm:
             return report
         n_sub = max(1, int(round(duration / self.joint_period)))
         dt = duration / n_sub
+        Ad_frame_ee = geo.adjoint(geo.inverse(T_ee_frame))  # the frame is fixed on the hand
+        damping_I = self.damping**2 * np.eye(6)
         for _ in range(n_sub):
-            dq, sub = self.joint_velocities(screw, T_ee_frame)
+            dq, sub = self._resolve(screw, Ad_frame_ee, damping_I)
             q = self._q + dq * dt
             hit = np.flatnonzero((q < self.lower) | (q > self.upper))
             if hit.size:

@@ -209,3 +209,17 @@ def test_panda_apply_matches_the_ideal_device(q):
     assert dt < 1e-4 and dr < 1e-4, (dt, dr)
     moved_t, moved_r = pose_gap(PandaArm(q=q).T_world_cam(), arm.T_world_cam())
     assert moved_t > 5e-4 and moved_r > 1e-3  # it did move (by ~1 mm and ~3 mrad)
+
+
+def test_apply_is_joint_velocities_integrated_substep_by_substep() -> None:
+    """apply() computes the frame's adjoint once; the motion is bit for bit that of resolving
+    the screw with joint_velocities() at every 2 ms substep."""
+    a, b = PandaArm(), PandaArm()
+    screw = np.array([0.02, -0.01, 0.03, 0.2, -0.1, 0.3])
+    T_ee_frame = geo.make_pose(geo.rotation_xyz(0.3, -0.2, 0.1), [0.01, 0.02, 0.1])
+    for _ in range(5):
+        a.apply(screw, T_ee_frame, 0.04)
+        for _ in range(20):
+            dq, _ = b.joint_velocities(screw, T_ee_frame)
+            b.set_q(np.clip(b.q + dq * 0.002, b.lower, b.upper))
+    assert np.array_equal(a.q, b.q)
