@@ -223,12 +223,7 @@ def configure(loop: ServoLoop, params) -> None:
             loop.scene.device.T_ee_cam, params["hand_eye_error_mm"], params["hand_eye_error_deg"]
         )
     loop.controller.set_intrinsics(estimated)
-    s = loop.settings
-    s.period = params["period"]
-    s.delay_frames = params["delay_frames"]
-    s.noise_px = params["noise_px"]
-    s.tolerance_px = params["tolerance_px"]
-    s.max_steps = params["max_steps"]
+    loop.settings.take(params)
     loop.recorder.meta.update(
         params=dict(params),
         seed=params["seed"],

@@ -71,6 +71,12 @@ class LoopSettings:
     tolerance_px: float = 0.5  # converged when ||f_d - f|| falls below this [px] (noise-free)
     stop_on_convergence: bool = True
 
+    def take(self, params) -> None:
+        """Set the knobs that the parameter values ``params`` name (the rest stay)."""
+        for name in ("period", "delay_frames", "noise_px", "tolerance_px", "max_steps"):
+            if name in params:
+                setattr(self, name, params[name])
+
     def effective_tolerance(self, n_coordinates: int) -> float:
         """The convergence threshold [px]: ``tolerance_px``, or 3 sigma of the noise floor.
 

@@ -194,11 +194,7 @@ def configure(loop: PoseServoLoop, params) -> None:
         loop.scene.T_mount(), params["hand_eye_error_mm"], params["hand_eye_error_deg"]
     )
     p.tolerance_mm, p.tolerance_deg = params["tolerance_mm"], params["tolerance_deg"]
-    s = loop.settings
-    s.period = params["period"]
-    s.delay_frames = params["delay_frames"]
-    s.noise_px = params["noise_px"]
-    s.max_steps = params["max_steps"]
+    loop.settings.take(params)
     loop.recorder.meta.update(
         params=dict(params),
         seed=params["seed"],
