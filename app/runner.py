@@ -118,6 +118,14 @@ class LessonRunner:
         value = self.lesson.param(name).validate(value)
         self._send(param=(name, value))
 
+    def latest(self, name: str) -> Any:
+        """The value of parameter ``name`` the loop uses, or will use from its next tick (a
+        change handed over but not yet applied); what an input refused is put back to."""
+        with self._cv:
+            if name in self._pending:
+                return self._pending[name]
+            return self.params[name]
+
     def play(self) -> None:
         """Run in real time (a stopped run starts again from its start)."""
         self._send("play")

@@ -75,3 +75,25 @@ def test_a_feature_outside_the_image_gets_an_arrow_at_the_border_toward_it() -> 
     ys, xs = np.nonzero(red_mask(outside))
     assert len(xs) > 30, "no arrow drawn"
     assert xs.min() > 640 - 40 and abs(np.median(ys) - 240) < 5, "arrow not at the right border"
+
+
+def test_the_stop_message_sits_on_a_dark_box_and_is_legible_at_the_panel_size() -> None:
+    from app.render import MESSAGE_LINES, WARNING_ON_BOX
+
+    renderer = TargetRenderer(Intrinsics(), square_target(0.2))
+    T = geo.pose_from_xyz_deg([0.0, 0.0, 0.75, 0, 0, 0])
+    plain = renderer.render(T)
+    short = renderer.render(T, Overlay(message="feature 3 left the image"))
+    text = np.all(short == np.array(WARNING_ON_BOX), axis=2)
+    rows = np.nonzero(text.any(axis=1))[0]
+    assert rows.size, "the message is drawn"
+    # Shown 330 px wide (x0.52), letters at least 10 px tall on screen: >= 19 px here.
+    assert rows.max() - rows.min() >= 19 and rows.max() < 60, "one line of large text"
+    box = short[rows.max() + 4, 5:-5].astype(float)  # under the text, inside the box
+    assert box.mean() < plain[rows.max() + 4, 5:-5].astype(float).mean() - 30, "a dark box"
+    np.testing.assert_array_equal(short[120:], plain[120:])  # the rest of the image is untouched
+    long_reason = "the lesson failed: ValueError: " + "a long reason " * 30
+    long = renderer.render(T, Overlay(message=long_reason))
+    lines = np.all(long == np.array(WARNING_ON_BOX), axis=2).any(axis=1)
+    starts = np.count_nonzero(lines[1:] & ~lines[:-1])
+    assert starts == MESSAGE_LINES, "a long reason is cut to a few lines"

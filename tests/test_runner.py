@@ -272,3 +272,14 @@ def test_a_lesson_that_raises_stops_its_run_and_the_runner_goes_on(runner) -> No
     r.reset()
     r.step_once()
     wait_for(lambda: r.test_sink.last.k == 1 and r.test_sink.last.stop_reason is None)
+
+
+def test_latest_is_the_value_handed_over_before_the_worker_applies_it(runner) -> None:
+    r = runner()
+    assert r.latest("gain") == 0.5
+    with r._cv:  # the worker cannot take the inbox meanwhile
+        r._pending["gain"] = 3.0
+        assert r.params["gain"] == 0.5
+    assert r.latest("gain") == 3.0, "a change handed over is what the loop will use"
+    wait_for(lambda: r.params["gain"] == 3.0, what="the change to be applied")
+    assert r.latest("gain") == 3.0

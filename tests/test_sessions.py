@@ -17,6 +17,7 @@ from websockets.sync.client import connect
 
 from app.lesson import get_lesson
 from app.ui.server import Course
+from app.ui.text import escape
 
 LESSON = get_lesson("5d-resolved-rate")
 SECOND = dataclasses.replace(LESSON, id="5d-copy", title="A second lesson for the picker")
@@ -63,6 +64,15 @@ class FakeTab:
                 self.bytes_received += len(message)
         except Exception:
             pass
+
+    def type_into(self, handle, value) -> None:
+        """What the browser sends when the student changes an input (as viser 1.1's client)."""
+        message = {
+            "type": "GuiUpdateMessage",
+            "uuid": handle._impl.uuid,
+            "updates": {"value": value},
+        }
+        self.ws.send(msgspec.msgpack.encode(message))
 
     def close(self) -> None:
         self.ws.close()
@@ -123,11 +133,54 @@ def test_bad_input_in_a_field_is_refused_and_shown(course) -> None:
         wait_for(lambda: course.sessions, what="a session")
         (session,) = course.sessions.values()
         start = session._inputs["start"]
+        default = LESSON.param("start").default
         start.value = "<b>1,2</b>"  # as if typed: the callback runs
-        assert start.value == LESSON.param("start").default, "the field is put back"
-        wait_for(lambda: "not applied" in session.status.content, what="the notice")
+        assert start.value == "<b>1,2</b>", "not put back while the student may still type"
+        wait_for(lambda: start.value == default, 10, "the field to be put back")
+        wait_for(lambda: "kept" in session.status.content, what="the notice")
         assert "<b>" not in session.status.content, "user text must reach markdown escaped"
-        assert session.runner.params["start"] == LESSON.param("start").default
+        assert "&lt;b&gt;1,2&lt;/b&gt;" in session.status.content
+        note = session._notes["start"]
+        assert note.visible and "&lt;b&gt;" in note.content and "<b>" not in note.content
+        assert note.order == start.order + 0.5, "the notice sits right under its field"
+        assert session.runner.params["start"] == default
+        start.value = "0,0,0.8,0,0,10"  # a good pose: used once the typing stops, notice gone
+        wait_for(lambda: session.runner.params["start"] == "0,0,0.8,0,0,10", 10, "the new start")
+        wait_for(lambda: "kept" not in session.status.content, what="the notice to go")
+        assert not note.visible
+    finally:
+        tab.close()
+
+
+def test_what_the_browser_sends_is_put_back_and_said_when_refused_or_rounded(course) -> None:
+    """Values as viser's client sends them over the websocket (measured in chromium: its number
+    box sends "-5" as -5, "1e9" as 19, and a fraction in an int's box as it is)."""
+    tab = FakeTab(course.port)
+    try:
+        wait_for(lambda: course.sessions, what="a session")
+        (session,) = course.sessions.values()
+        runner, gain, delay = (
+            session.runner,
+            session._inputs["gain"],
+            session._inputs["delay_frames"],
+        )
+        wait_for(lambda: session.views_shown > 0, what="the first view")
+        tab.type_into(gain, 19)
+        said = escape("gain: 19 is out of range 0 to 10 1/s; kept 0.5")
+        wait_for(lambda: said in session.status.content, what="the out-of-range notice")
+        assert gain.value == 0.5 and runner.latest("gain") == 0.5, "the field shows what is used"
+        assert session._notes["gain"].visible
+        tab.type_into(gain, 2.0)  # a good value clears the notice
+        wait_for(lambda: runner.params["gain"] == 2.0, what="gain 2")
+        wait_for(lambda: "kept" not in session.status.content, what="the notice to go")
+        tab.type_into(delay, 2.5)
+        said = escape("delay_frames: 2.5 is not a whole number; used 2")
+        wait_for(lambda: said in session.status.content, what="the rounding notice")
+        assert runner.latest("delay_frames") == 2 and delay.value == 2.0
+        wait_for(lambda: runner.params["delay_frames"] == 2, what="delay 2 applied")
+        tab.type_into(delay, -1)
+        wait_for(lambda: "kept 2" in session.status.content, what="the refusal")
+        assert delay.value == 2.0 and runner.params["delay_frames"] == 2
     finally:
         tab.close()
 
@@ -141,6 +194,7 @@ def test_a_diverging_run_is_shown_and_reset_works(course) -> None:
         session._inputs["robot"].value = "ideal"
         session._inputs["start"].value = "0,0,0.75,0,0,180"
         session._inputs["gain"].value = 2.0
+        wait_for(lambda: runner.params["start"] == "0,0,0.75,0,0,180", what="the typed start")
         session._set_speed("x4")
         session._run_command("Play")
         wait_for(lambda: "stopped:" in session.status.content, what="the stop")

@@ -21,7 +21,14 @@ from app.ui.guide import GuidePanel
 from app.ui.plots import LivePlots
 from app.ui.scene3d import VIEWPOINT, SceneView
 from app.ui.text import equation_markdown, escape
-from app.ui.widgets import add_param_input, to_widget_value
+from app.ui.widgets import (
+    Reading,
+    add_param_input,
+    format_value,
+    is_text_input,
+    read_input,
+    to_widget_value,
+)
 
 __all__ = ["RUN_BUTTONS", "Session", "lesson_label"]
 
@@ -30,6 +37,7 @@ log = logging.getLogger(__name__)
 RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
 SPEED_LABELS = tuple(f"x{s:g}" for s in SPEEDS)
 PLOT_PERIOD = 0.2  # [s] between two plot updates
+TEXT_SETTLE = 0.8  # [s] without a keystroke before a text field's text is read
 
 
 def lesson_label(lesson: Lesson) -> str:
@@ -51,7 +59,11 @@ class Session:
         self._quiet = threading.local()  # set while the session itself writes an input
         self._handles: list[Any] = []
         self._inputs: dict[str, Any] = {}
-        self._ui_notice = ""
+        self._notes: dict[str, Any] = {}  # parameter -> the notice line of its folder
+        self._note_lines: list[Any] = []  # those lines, one per folder
+        self._ui_notice = ""  # why an input was refused or altered, for the status line
+        self._typing = threading.RLock()  # one input's value read and put back at a time
+        self._settle: dict[str, threading.Timer] = {}  # text fields waiting for typing to stop
         self._closed = False
         gui = client.gui
         gui.configure_theme(control_width="large", show_logo=False, show_share_button=False)
@@ -95,7 +107,11 @@ class Session:
         for handle in reversed(self._handles):
             handle.remove()
         self._handles.clear()
+        self._cancel_settling()
         self._inputs.clear()
+        self._notes.clear()
+        self._note_lines.clear()
+        self._ui_notice = ""
 
     def _add(self, handle):
         self._handles.append(handle)
@@ -157,6 +173,11 @@ class Session:
                     self._inputs[p.name] = add_param_input(
                         gui, p, values[p.name], self._param_changed
                     )
+                # Why an input was refused, moved right under it: the status line is out of
+                # sight once the panel is scrolled down to the inputs.
+                note = gui.add_markdown("", visible=False)
+                self._notes.update(dict.fromkeys((p.name for p in params), note))
+                self._note_lines.append(note)
 
     # --- callbacks (viser's threads): hand values to the runner ------------------------
     @contextlib.contextmanager
@@ -172,19 +193,76 @@ class Session:
         if not getattr(self._quiet, "on", False):
             self.open(self._labels[event.target.value])
 
-    def _param_changed(self, param: Param, value: Any) -> None:
+    def _param_changed(self, param: Param, raw: Any) -> None:
+        """What an input sent: used, or refused and put back, and said why (one line)."""
         if getattr(self._quiet, "on", False) or self.runner is None:
             return
-        try:
-            self.runner.set_param(param.name, value)
-            self._ui_notice = ""
-        except ParamError as err:
-            self._ui_notice = f"not applied: {err}"
-            with self._quietly():
-                self._inputs[param.name].value = to_widget_value(
-                    param, self.runner.params[param.name]
-                )
-        self.runner.refresh()
+        with self._typing:
+            runner = self.runner
+            if is_text_input(param) and isinstance(raw, str):
+                self._settle_later(param, raw, runner)  # read once the typing stops
+                return
+            self._cancel_settling(param.name)
+            self._take(param, raw, read_input(param, raw, runner.latest(param.name)), runner)
+
+    def _take(self, param: Param, raw: Any, reading: Reading, runner: LessonRunner) -> None:
+        notice = reading.notice
+        if not reading.refused:
+            try:
+                runner.set_param(param.name, reading.value)
+            except ParamError as err:
+                notice = f"{err}; kept {format_value(param, runner.latest(param.name))}"
+        if notice:  # refused or altered: the input shows what the loop uses
+            used = to_widget_value(param, runner.latest(param.name))
+            handle = self._inputs.get(param.name)
+            if handle is not None and handle.value != used:
+                with self._quietly():
+                    handle.value = used
+        self._say(param.name, notice)
+        runner.refresh()
+
+    def _say(self, name: str, notice: str, status: bool = True) -> None:
+        """``notice`` under input ``name`` and (``status``) on the status line; "": clear."""
+        if status:
+            self._ui_notice = notice
+        for note in self._note_lines:
+            if note.visible and note is not self._notes.get(name):
+                note.visible = False
+        note, handle = self._notes.get(name), self._inputs.get(name)
+        if note is None or handle is None:
+            return
+        if notice:
+            note.order = handle.order + 0.5  # orders are whole numbers: right after the input
+            note.content = f"⚠ {escape(notice)}"
+        note.visible = bool(notice)
+
+    def _settle_later(self, param: Param, raw: str, runner: LessonRunner) -> None:
+        """Read ``raw`` once the field has had no keystroke for TEXT_SETTLE: a text field sends
+        every keystroke, and "1,2" on the way to "1,2,3,0,0,0" is no pose to refuse (nor "1"
+        on the way to "1e9" a value to run)."""
+        self._cancel_settling(param.name)
+        timer = threading.Timer(TEXT_SETTLE, self._settled, args=(param, raw, runner))
+        timer.daemon = True
+        self._settle[param.name] = timer
+        timer.start()
+
+    def _settled(self, param: Param, raw: str, runner: LessonRunner) -> None:
+        with self._typing:
+            if self._settle.get(param.name) is not threading.current_thread():
+                return  # a keystroke came since
+            del self._settle[param.name]
+            handle = self._inputs.get(param.name)
+            if self._closed or runner is not self.runner or handle is None or handle.value != raw:
+                return
+            self._take(param, raw, read_input(param, raw, runner.latest(param.name)), runner)
+
+    def _cancel_settling(self, name: str | None = None) -> None:
+        with self._typing:
+            names = list(self._settle) if name is None else [name]
+            for n in names:
+                timer = self._settle.pop(n, None)
+                if timer is not None:
+                    timer.cancel()
 
     def _run_command(self, name: str) -> None:
         runner = self.runner
@@ -246,9 +324,8 @@ class Session:
         if view.readout != self.readout.content:
             self.readout.content = view.readout
             self.readout.visible = bool(view.readout)
-        notice = snap.notice or self._ui_notice
         status = f"**{escape(snap.status())}**"
-        if notice:
+        for notice in dict.fromkeys(n for n in (snap.notice, self._ui_notice) if n):
             status += f"<br>⚠ {escape(notice)}"
         self.status.content = status
         self.scene.update(view)
@@ -260,14 +337,16 @@ class Session:
             self.plots.update(view.plots)
             self._next_plot = now + PLOT_PERIOD
         self.guide.show(snap.steps_done)
-        for name, value in snap.reverted.items():
-            with self._quietly():
+        for name, value in snap.reverted.items():  # refused by the loop itself (its notice)
+            with self._typing, self._quietly():
                 self._inputs[name].value = to_widget_value(self.lesson.param(name), value)
+                self._say(name, snap.notice, status=False)
         self.views_shown += 1  # counted once drawn: a test that sees it sees the whole view
 
     def close(self) -> None:
         """Stop the runner (the tab is gone: its GUI went with it)."""
         with self._switch:
             self._closed = True
+            self._cancel_settling()
             if self.runner is not None:
                 self.runner.close()

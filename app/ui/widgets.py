@@ -1,21 +1,44 @@
-"""GUI inputs generated from a lesson's :class:`~app.lesson.Param` declarations.
+"""GUI inputs generated from a lesson's :class:`~app.lesson.Param` declarations, and what a
+value typed into them means for the loop.
 
-float / int: a slider with the unit in its label (a number field when the range has too many
-steps for a slider: seeds, sample counts); choice: a dropdown; bool: a checkbox; pose: a text
-field ``x,y,z,rx,ry,rz`` (m, deg). The help text, the range and whether a change resets the
-run are in the input's hint.
+float / int: a slider with the unit in its label (a text field when the range has too many
+steps for a slider: seeds, sample counts, tolerances); choice: a dropdown; bool: a checkbox;
+pose: a text field ``x,y,z,rx,ry,rz`` (m, deg). The help text, the range and whether a change
+resets the run are in the input's hint.
+
+What the browser sends (viser 1.1, measured in headless chromium): a slider's number box is a
+Mantine NumberInput that drops letters and a second decimal point itself ("1e9" arrives as 19,
+"0.5.5" as 0.55) and sends nothing for an empty or letters-only box; a number reaches the
+server as it is typed, out of range included. A text field sends its whole text at every
+keystroke. Hence every number input holds a float (viser casts what arrives to the type of the
+input's value: an int input would turn 2.5 into 2 before anyone could say so) and an int's box
+takes one decimal, so that :func:`read_input` sees 2.5 and says it used 2.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from app import geometry as geo
 from app.lesson import Param
 
-__all__ = ["add_param_input", "param_label", "to_widget_value"]
+__all__ = [
+    "Reading",
+    "add_param_input",
+    "format_value",
+    "is_text_input",
+    "param_label",
+    "read_input",
+    "to_widget_value",
+]
 
-MAX_SLIDER_STEPS = 2000  # beyond this many steps a number field is easier to use
+MAX_SLIDER_STEPS = 2000  # beyond this many steps a text field is easier to use
+SHOWN_CHARS = 32  # of a student's text quoted in a notice (one short line)
 
 
 def param_label(param: Param) -> str:
@@ -34,31 +57,132 @@ def _use_slider(param: Param) -> bool:
     return span <= MAX_SLIDER_STEPS and on_grid
 
 
-def to_widget_value(param: Param, value: Any) -> Any:
-    """A parameter value as its input holds it."""
-    if param.kind == "int":
-        return int(value)
+def is_text_input(param: Param) -> bool:
+    """True when ``param``'s input is a text field (it sends every keystroke's text)."""
+    return param.kind == "pose" or (param.kind in ("float", "int") and not _use_slider(param))
+
+
+def format_value(param: Param, value: Any) -> str:
+    """A parameter value as a student reads it (and types it)."""
     if param.kind == "float":
+        return f"{float(value):g}"
+    if param.kind == "bool":
+        return "true" if value else "false"
+    return str(value)
+
+
+def to_widget_value(param: Param, value: Any) -> Any:
+    """A parameter value as its input holds it (a number input always holds a float)."""
+    if is_text_input(param):
+        return format_value(param, value)
+    if param.kind in ("float", "int"):
         return float(value)
+    if param.kind == "bool":
+        return bool(value)
     return value
 
 
-def add_param_input(gui, param: Param, value: Any, on_change: Callable[[Param, Any], None]):
-    """Add the input for ``param`` showing ``value``; ``on_change(param, new_value)``."""
-    label, hint = param_label(param), _hint(param)
+@dataclass(frozen=True)
+class Reading:
+    """What one value sent by an input means for the loop.
+
+    ``value``: the parameter value to hand to the loop, or None when the input is refused (the
+    loop keeps the value it has). ``notice``: one line for the student when the input was
+    refused or altered (rounded), empty when it is used as it is.
+    """
+
+    value: Any
+    notice: str = ""
+
+    @property
+    def refused(self) -> bool:
+        return self.value is None
+
+
+def _quote(text: str) -> str:
+    text = str(text).strip()
+    return repr(text if len(text) <= SHOWN_CHARS else text[: SHOWN_CHARS - 1] + "…")
+
+
+def _shown(number: float) -> str:
+    return f"{number:g}"
+
+
+def read_input(param: Param, raw: Any, current: Any) -> Reading:
+    """What ``raw`` (a number from a slider or its box, or a text field's text) means for
+    ``param``, whose loop now uses ``current``.
+
+    Refused: text that is not a number or not a pose, a number out of range or not finite.
+    Altered: a fraction for an int is rounded to the nearest whole number (halves to even, as
+    Python rounds). The notice names the parameter, says what was wrong and what the loop uses,
+    e.g. ``gain: 19 is out of range 0 to 10 1/s; kept 0.5``. Choices and bools come from a
+    dropdown or a checkbox, which send only legal values: they are only validated.
+    """
+    kept = f"kept {format_value(param, current)}"
     if param.kind in ("float", "int"):
-        cast = int if param.kind == "int" else float
-        low, high, step = cast(param.low), cast(param.high), cast(param.step)
-        add = gui.add_slider if _use_slider(param) else gui.add_number
-        if add is gui.add_slider:
-            handle = add(label, min=low, max=high, step=step, initial_value=cast(value), hint=hint)
+        if isinstance(raw, str):
+            text = raw.strip()
+            if not text:
+                return Reading(None, f"{param.name}: the field is empty; {kept}")
+            try:
+                number = float(text)
+            except ValueError:
+                return Reading(None, f"{param.name}: {_quote(text)} is not a number; {kept}")
+            shown = text if len(text) <= SHOWN_CHARS else _shown(number)
+        elif isinstance(raw, bool) or not isinstance(raw, (int, float, np.number)):
+            return Reading(None, f"{param.name}: {_quote(str(raw))} is not a number; {kept}")
         else:
-            handle = add(label, initial_value=cast(value), min=low, max=high, step=step, hint=hint)
+            number = float(raw)
+            shown = _shown(number)
+        if not math.isfinite(number):
+            return Reading(None, f"{param.name}: {shown} is not a finite number; {kept}")
+        note = ""
+        if param.kind == "int":
+            whole = round(number)
+            if whole != number:
+                note = f"{param.name}: {shown} is not a whole number; used {whole}"
+                shown = f"{shown} (rounded to {whole})"
+            number = whole
+        if not param.low <= number <= param.high:
+            unit = f" {param.unit}" if param.unit else ""
+            return Reading(
+                None,
+                f"{param.name}: {shown} is out of range {param.low:g} to {param.high:g}{unit}; "
+                f"{kept}",
+            )
+        return Reading(int(number) if param.kind == "int" else float(number), note)
+    if param.kind == "pose":
+        text = str(raw).strip()
+        if not text:
+            return Reading(None, f"{param.name}: the field is empty; {kept}")
+        parts = text.replace(";", ",").split(",")
+        try:
+            geo.parse_pose(text)
+        except ValueError:
+            n = len(parts)
+            why = f"is {n} numbers, a pose is 6" if n != 6 else "is not 6 numbers"
+            return Reading(None, f"{param.name}: {_quote(text)} {why}; {kept}")
+        return Reading(text)
+    return Reading(param.validate(raw))
+
+
+def add_param_input(gui, param: Param, value: Any, on_change: Callable[[Param, Any], None]):
+    """Add the input for ``param`` showing ``value``; ``on_change(param, raw)`` gets what the
+    input sends (for :func:`read_input`)."""
+    label, hint = param_label(param), _hint(param)
+    initial = to_widget_value(param, value)
+    if param.kind in ("float", "int") and not is_text_input(param):
+        low, high, step = float(param.low), float(param.high), float(param.step)
+        handle = gui.add_slider(
+            label, min=low, max=high, step=step, initial_value=initial, hint=hint
+        )
+        if param.kind == "int":
+            handle.precision = 1  # the box takes "2.5", which read_input rounds aloud
     elif param.kind == "choice":
-        handle = gui.add_dropdown(label, options=param.choices, initial_value=value, hint=hint)
+        handle = gui.add_dropdown(label, options=param.choices, initial_value=initial, hint=hint)
     elif param.kind == "bool":
-        handle = gui.add_checkbox(label, initial_value=bool(value), hint=hint)
+        handle = gui.add_checkbox(label, initial_value=initial, hint=hint)
     else:
-        handle = gui.add_text(label, initial_value=str(value), hint=hint)
+        handle = gui.add_text(label, initial_value=initial, hint=hint)
     handle.on_update(lambda event: on_change(param, event.target.value))
     return handle

@@ -1,0 +1,108 @@
+"""What a value sent by a browser input means for the loop: used, rounded aloud, or refused
+with one line that names the parameter, the fault and the value the loop keeps."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from app.lesson import Param, get_lesson
+from app.ui.widgets import is_text_input, read_input, to_widget_value
+
+LESSON = get_lesson("5d-resolved-rate")
+GAIN = LESSON.param("gain")  # float 0..10 1/s, a slider
+DELAY = LESSON.param("delay_frames")  # int 0..10 samples, a slider
+TOLERANCE = LESSON.param("tolerance_px")  # float, too many steps: a text field
+SEED = LESSON.param("seed")  # int, a text field
+START = LESSON.param("start")  # a pose, a text field
+
+
+def test_the_inputs_are_the_ones_measured_in_the_browser() -> None:
+    assert not is_text_input(GAIN) and not is_text_input(DELAY)
+    assert is_text_input(TOLERANCE) and is_text_input(SEED) and is_text_input(START)
+    # Number inputs hold floats (viser casts what arrives to that type: an int would truncate
+    # 2.5 before it could be said); text fields hold text.
+    assert to_widget_value(DELAY, 3) == 3.0 and isinstance(to_widget_value(DELAY, 3), float)
+    assert to_widget_value(SEED, 7) == "7" and to_widget_value(TOLERANCE, 0.5) == "0.5"
+
+
+@pytest.mark.parametrize("raw", [0.0, 0.55, 10.0, 3])
+def test_a_legal_number_is_used_as_it_is(raw) -> None:
+    reading = read_input(GAIN, raw, 0.5)
+    assert reading.value == float(raw) and reading.notice == "" and not reading.refused
+
+
+@pytest.mark.parametrize("raw", [-5.0, 19.0, 1e9])
+def test_a_number_out_of_range_is_refused_and_says_what_is_kept(raw) -> None:
+    reading = read_input(GAIN, raw, 0.5)
+    assert reading.refused
+    assert reading.notice == f"gain: {raw:g} is out of range 0 to 10 1/s; kept 0.5"
+
+
+@pytest.mark.parametrize("raw", [math.nan, math.inf, -math.inf])
+def test_a_number_that_is_not_finite_is_refused(raw) -> None:
+    reading = read_input(GAIN, raw, 2.0)
+    assert reading.refused and reading.notice.endswith("is not a finite number; kept 2")
+
+
+def test_a_fraction_for_an_int_is_rounded_and_said() -> None:
+    reading = read_input(DELAY, 2.5, 0)
+    assert reading.value == 2 and isinstance(reading.value, int)  # halves to even
+    assert reading.notice == "delay_frames: 2.5 is not a whole number; used 2"
+    assert read_input(DELAY, 2.7, 0).value == 3
+    assert read_input(DELAY, 4.0, 0) == read_input(DELAY, 4, 0)
+    assert read_input(DELAY, 4.0, 0).notice == ""
+    over = read_input(DELAY, 10.6, 1)  # rounds to 11: out of range, refused
+    assert over.refused and over.notice.endswith("out of range 0 to 10 samples; kept 1")
+
+
+@pytest.mark.parametrize(
+    ("text", "notice"),
+    [
+        ("abc", "tolerance_px: 'abc' is not a number; kept 0.5"),
+        ("", "tolerance_px: the field is empty; kept 0.5"),
+        ("   ", "tolerance_px: the field is empty; kept 0.5"),
+        ("0.5.5", "tolerance_px: '0.5.5' is not a number; kept 0.5"),
+        ("1e9", "tolerance_px: 1e9 is out of range 1e-06 to 20 px; kept 0.5"),
+        ("nan", "tolerance_px: nan is not a finite number; kept 0.5"),
+    ],
+)
+def test_text_that_is_not_a_legal_number_is_refused_like_the_cli(text, notice) -> None:
+    reading = read_input(TOLERANCE, text, 0.5)
+    assert reading.refused and reading.notice == notice
+
+
+def test_a_number_typed_as_text_is_read() -> None:
+    assert read_input(TOLERANCE, " 2 ", 0.5).value == 2.0
+    assert read_input(SEED, "42", 0).value == 42
+    rounded = read_input(SEED, "2.5", 0)
+    assert rounded.value == 2 and rounded.notice == "seed: 2.5 is not a whole number; used 2"
+
+
+@pytest.mark.parametrize(
+    ("text", "why"),
+    [
+        ("1,2", "'1,2' is 2 numbers, a pose is 6"),
+        ("a,b,c,d,e,f", "'a,b,c,d,e,f' is not 6 numbers"),
+        ("0,0,1,0,0,inf", "'0,0,1,0,0,inf' is not 6 numbers"),
+        ("", "the field is empty"),
+    ],
+)
+def test_a_pose_that_is_not_one_is_refused(text, why) -> None:
+    kept = "0.15,-0.1,1.0,10,-10,50"
+    reading = read_input(START, text, kept)
+    assert reading.refused and reading.notice == f"start: {why}; kept {kept}"
+
+
+def test_a_pose_is_used_and_long_text_is_shortened_in_the_notice() -> None:
+    assert read_input(START, "0,0,1,0,0,5", "x").value == "0,0,1,0,0,5"
+    reading = read_input(START, "9" * 200, "0,0,1,0,0,0")
+    assert reading.refused and len(reading.notice) < 100 and "…" in reading.notice
+
+
+def test_choices_and_bools_are_validated() -> None:
+    robot = LESSON.param("robot")
+    assert read_input(robot, "ideal", "panda").value == "ideal"
+    flag = Param("flag", "bool", False, "a flag")
+    assert read_input(flag, True, False).value is True
