@@ -5,18 +5,19 @@ from __future__ import annotations
 import pytest
 
 
-def _follow(lesson, index: int, change: dict, samples: int) -> None:
-    """A guided step is not done at the defaults, and is done after its "Try this": the
-    ``change`` of parameters, then up to ``samples`` samples of play."""
+def _follow(lesson, index: int, change: dict, samples: int):
+    """Whether guided step ``index`` is done at the defaults before any play, whether it is done
+    after its "Try this" (the ``change`` of parameters, then up to ``samples`` samples of
+    play), and the loop played: ``(done_before, done_after, loop)``."""
     step = lesson.steps[index]
     defaults = lesson.defaults()
-    assert not step.done(lesson.build(defaults), defaults), "done before the student acts"
+    before = step.done(lesson.build(defaults), defaults)
     params = lesson.resolve({**defaults, **change})
     loop = lesson.build(params)
     for _ in range(samples):
         if not loop.step():
             break
-    assert step.done(loop, params), f"not done after {loop.k} samples: {loop.stop_reason}"
+    return before, step.done(loop, params), loop
 
 
 @pytest.fixture

@@ -26,7 +26,9 @@ TRY_THIS = [  # what each step asks, then how many samples to play
 
 @pytest.mark.parametrize("index", range(len(LESSON.steps)))
 def test_each_step_is_done_by_its_try_this(index, follow_try_this) -> None:
-    follow_try_this(LESSON, index, *TRY_THIS[index])
+    before, after, loop = follow_try_this(LESSON, index, *TRY_THIS[index])
+    assert not before, "done before the student acts"
+    assert after, f"not done after {loop.k} samples: {loop.stop_reason}"
 
 
 def test_the_goal_sits_on_the_epipolar_line_of_camera_1() -> None:
