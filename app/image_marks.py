@@ -10,10 +10,16 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["draw_image_line", "draw_marks"]
+__all__ = ["draw_image_line", "draw_marks", "draw_message"]
 
 SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
 SUB = 1 << SHIFT
+WARNING_ON_BOX = (80, 80, 255)  # BGR: a light red, legible on the message's dark box
+MESSAGE_BOX = (20, 20, 20)
+MESSAGE_BOX_ALPHA = 0.75  # the box darkens the image under the message, keeping a hint of it
+MESSAGE_SCALE = 0.9  # Hershey font scale of the message
+MESSAGE_MARGIN = 12  # [px] around the message's lines
+MESSAGE_LINES = 3
 
 
 def draw_marks(
@@ -70,3 +76,50 @@ def draw_image_line(
         return False
     cv2.line(image, p1, p2, color, thickness, cv2.LINE_AA, SHIFT)
     return True
+
+
+def draw_message(
+    image: np.ndarray,
+    message: str,
+    color: tuple[int, int, int] = WARNING_ON_BOX,
+    max_lines: int = MESSAGE_LINES,
+) -> None:
+    """``message`` across the top of a 640 px camera image, on a dark box, in place.
+
+    Sized for the panel, which shows the image about 330 px wide: a 0.9 Hershey scale (about
+    20 px capitals, 10 px on screen) and about 34 characters a line, wrapped at words; a word
+    longer than a line is cut; at most ``max_lines`` lines, the last one ending in "...".
+    ``color`` is in the image's channel order (the default is BGR; RGB: ``(255, 80, 80)``).
+    """
+    font, scale, thickness = cv2.FONT_HERSHEY_SIMPLEX, MESSAGE_SCALE, 2
+    width = image.shape[1] - 2 * MESSAGE_MARGIN
+
+    def fits(text: str) -> bool:
+        return cv2.getTextSize(text, font, scale, thickness)[0][0] <= width
+
+    lines: list[str] = []
+    for word in message.split():
+        trial = f"{lines[-1]} {word}" if lines else word
+        if lines and fits(trial):
+            lines[-1] = trial
+        else:
+            while not fits(word) and len(word) > 1:  # a word longer than a line is cut
+                cut = next(n for n in range(len(word) - 1, 0, -1) if fits(word[:n]))
+                lines.append(word[:cut])
+                word = word[cut:]
+            lines.append(word)
+    if len(lines) > max_lines:
+        last = lines[max_lines - 1]
+        while last and not fits(last + "..."):
+            last = last[:-1]
+        lines = lines[: max_lines - 1] + [last + "..."]
+    (_, text_h), _ = cv2.getTextSize("Ag", font, scale, thickness)
+    step = int(text_h * 1.7)
+    bottom = min(image.shape[0], MESSAGE_MARGIN + step * len(lines) + MESSAGE_MARGIN // 2)
+    box = image[:bottom]
+    box[:] = (box * (1 - MESSAGE_BOX_ALPHA) + np.array(MESSAGE_BOX) * MESSAGE_BOX_ALPHA).astype(
+        np.uint8
+    )
+    for i, line in enumerate(lines):
+        y = MESSAGE_MARGIN + text_h + step * i
+        cv2.putText(image, line, (MESSAGE_MARGIN, y), font, scale, color, thickness, cv2.LINE_AA)

@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 from app.camera import Intrinsics
+from app.image_marks import draw_message
 
 __all__ = ["Overlay", "TargetRenderer"]
 
@@ -24,12 +25,6 @@ DESIRED = (90, 220, 90)  # green: the taught image
 TRAIL = (40, 120, 200)
 ERROR = (60, 60, 230)  # red: error vectors f_d - f
 WARNING = (0, 0, 255)
-WARNING_ON_BOX = (80, 80, 255)  # the stop message: a light red, legible on its dark box
-MESSAGE_BOX = (20, 20, 20)
-MESSAGE_BOX_ALPHA = 0.75  # the box darkens the image under the message, keeping a hint of it
-MESSAGE_SCALE = 0.9  # Hershey font scale of the message
-MESSAGE_MARGIN = 12  # [px] around the message's lines
-MESSAGE_LINES = 3
 SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
 SUB = 1 << SHIFT
 OUTSIDE_INSET = 6.0  # [px] how far inside the border an outside-feature arrow ends
@@ -127,58 +122,8 @@ class TargetRenderer:
         if overlay:
             self._draw(image, overlay)
         if message:
-            self._write(image, message)
+            draw_message(image, message)
         return image
-
-    @staticmethod
-    def _write(image: np.ndarray, message: str) -> None:
-        """``message`` across the top on a dark box, wrapped to the image width.
-
-        Sized for the panel, which shows the 640 px image about 330 px wide: a 0.9 Hershey
-        scale (about 20 px capitals, 10 px on screen) and about 34 characters a line; at most
-        :data:`MESSAGE_LINES` lines, the last one cut with "...".
-        """
-        font, scale, thickness = cv2.FONT_HERSHEY_SIMPLEX, MESSAGE_SCALE, 2
-        width = image.shape[1] - 2 * MESSAGE_MARGIN
-
-        def fits(text: str) -> bool:
-            return cv2.getTextSize(text, font, scale, thickness)[0][0] <= width
-
-        lines: list[str] = []
-        for word in message.split():
-            trial = f"{lines[-1]} {word}" if lines else word
-            if lines and fits(trial):
-                lines[-1] = trial
-            else:
-                while not fits(word) and len(word) > 1:  # a word longer than a line is cut
-                    cut = next(n for n in range(len(word) - 1, 0, -1) if fits(word[:n]))
-                    lines.append(word[:cut])
-                    word = word[cut:]
-                lines.append(word)
-        if len(lines) > MESSAGE_LINES:
-            last = lines[MESSAGE_LINES - 1]
-            while last and not fits(last + "..."):
-                last = last[:-1]
-            lines = lines[: MESSAGE_LINES - 1] + [last + "..."]
-        (_, text_h), _ = cv2.getTextSize("Ag", font, scale, thickness)
-        step = int(text_h * 1.7)
-        bottom = min(image.shape[0], MESSAGE_MARGIN + step * len(lines) + MESSAGE_MARGIN // 2)
-        box = image[:bottom]
-        box[:] = (box * (1 - MESSAGE_BOX_ALPHA) + np.array(MESSAGE_BOX) * MESSAGE_BOX_ALPHA).astype(
-            np.uint8
-        )
-        for i, line in enumerate(lines):
-            y = MESSAGE_MARGIN + text_h + step * i
-            cv2.putText(
-                image,
-                line,
-                (MESSAGE_MARGIN, y),
-                font,
-                scale,
-                WARNING_ON_BOX,
-                thickness,
-                cv2.LINE_AA,
-            )
 
     @staticmethod
     def _draw(image: np.ndarray, overlay: Overlay) -> None:

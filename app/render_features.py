@@ -27,12 +27,12 @@ from app.feature_params import (
     homography,
     project_plane_points,
 )
+from app.image_marks import draw_message
 
 __all__ = ["FeatureRenderer", "draw_overlay", "edge_bound_px"]
 
 MEASURED = (20, 20, 20)  # black: what OpenCV measured
 PROJECTED = (255, 255, 255)  # white: the image of the circle's centre (geometry)
-WARNING = (0, 0, 255)
 SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
 SUB = 1 << SHIFT
 CIRCLE_SAMPLES = 64  # points of a disc's outline used to bound its image
@@ -313,7 +313,7 @@ def draw_overlay(
     if ellipse is not None:
         _inset(out, image_bgr, ellipse.centre, marks)
     if message:
-        cv2.putText(out, message, (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.55, WARNING, 2, cv2.LINE_AA)
+        draw_message(out, message)
     return out
 
 

@@ -13,7 +13,8 @@ import numpy as np
 from app import geometry as geo
 from app.camera import Camera
 from app.configurations import arm_skeleton_world, draw_polyline
-from app.render import BACKGROUND, WARNING
+from app.image_marks import draw_message
+from app.render import BACKGROUND
 from app.robot import PandaArm
 
 TRAIL_SAMPLES = 400  # [samples] of the tool's path drawn in the camera image
@@ -86,9 +87,7 @@ def camera_image(
             cv2.LINE_AA,
         )
     if message:
-        cv2.putText(
-            img, message[:72], (10, 26), cv2.FONT_HERSHEY_SIMPLEX, 0.55, WARNING, 2, cv2.LINE_AA
-        )
+        draw_message(img, message)
     return np.ascontiguousarray(img[:, :, ::-1])
 
 

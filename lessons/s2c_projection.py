@@ -26,6 +26,7 @@ from app.camera import (
     fit_affine,
     perspective_linearization,
 )
+from app.image_marks import draw_message
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
 from app.scene_loop import SceneLoop
 from app.view import CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
@@ -53,7 +54,7 @@ FAINT_RGB = (175, 195, 230)  # the perspective image under the other two
 ERROR_RGB = (220, 40, 40)  # red: model minus perspective
 BOX_RGB = (70, 70, 70)
 BACKGROUND_RGB = (250, 250, 247)
-WARNING_RGB = (200, 0, 0)
+WARNING_RGB = (255, 80, 80)  # light red on draw_message's dark box
 SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
 SUB = 1 << SHIFT
 
@@ -401,7 +402,7 @@ def panel_images(a: Analysis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     images = [_canvas() for _ in range(3)]
     if not a.ok:
         for image in images:
-            _wrapped(image, a.problem)
+            draw_message(image, a.problem, WARNING_RGB, max_lines=6)
         return tuple(images)
     to_px = INTRINSICS.image_to_px
     persp = to_px(a.uv(None))
@@ -425,19 +426,6 @@ def panel_images(a: Analysis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     p0 = to_px(a.uv(measured, a.P0[None]))[0]
     cv2.drawMarker(images[2], (int(p0[0]), int(p0[1])), (0, 90, 30), cv2.MARKER_CROSS, 16, 2)
     return tuple(images)
-
-
-def _wrapped(image, message: str) -> None:
-    font, scale, thickness = cv2.FONT_HERSHEY_SIMPLEX, 0.6, 2
-    lines: list[str] = []
-    for word in message.split():
-        trial = f"{lines[-1]} {word}" if lines else word
-        if lines and cv2.getTextSize(trial, font, scale, thickness)[0][0] <= image.shape[1] - 20:
-            lines[-1] = trial
-        else:
-            lines.append(word)
-    for i, line in enumerate(lines[:6]):
-        cv2.putText(image, line, (10, 30 + 26 * i), font, scale, WARNING_RGB, thickness)
 
 
 def _matrix_rows(A: np.ndarray, c: np.ndarray) -> list[str]:

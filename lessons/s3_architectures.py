@@ -24,6 +24,7 @@ from app.architectures import (
 from app.calibration import hand_eye_estimate
 from app.camera import Camera, Intrinsics
 from app.control.ibvs import ResolvedRateIbvs, ServoFault
+from app.image_marks import draw_message
 from app.joint_servo import (
     design_pd,
     overshoot,
@@ -660,8 +661,7 @@ def _fixed_camera_image(run: ArchitectureRun) -> np.ndarray:
         cv2.putText(img, label, (10, h - 14 - 22 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.55, color,
                     1, cv2.LINE_AA)  # fmt: skip
     if run.stopped and not run.converged:
-        cv2.putText(img, run.stop_reason[:70], (10, 26), cv2.FONT_HERSHEY_SIMPLEX, 0.55,
-                    (0, 0, 255), 2, cv2.LINE_AA)  # fmt: skip
+        draw_message(img, run.stop_reason)
     return np.ascontiguousarray(img[:, :, ::-1])
 
 

@@ -23,3 +23,17 @@ def test_a_line_that_misses_the_image_or_is_undefined_draws_nothing() -> None:
     assert not draw_image_line(img, (0.0, 0.0, 1.0), (255, 255, 255))  # the line at infinity
     assert not draw_image_line(img, (np.nan, 1.0, 0.0), (255, 255, 255))
     assert not img.any()
+
+
+def test_a_message_is_boxed_wrapped_and_cut_to_its_lines() -> None:
+    from app.image_marks import draw_message
+
+    img = np.full((480, 640, 3), 200, np.uint8)
+    draw_message(img, "short", color=(255, 80, 80))  # RGB
+    red = np.all(img == (255, 80, 80), axis=2)
+    assert red.any() and not red[120:].any()
+    assert img[5, 600].mean() < 100  # the dark box spans the width
+    img = np.full((480, 640, 3), 200, np.uint8)
+    draw_message(img, "word " * 200, color=(255, 80, 80), max_lines=6)
+    rows = np.all(img == (255, 80, 80), axis=2).any(axis=1)
+    assert np.count_nonzero(rows[1:] & ~rows[:-1]) == 6
