@@ -217,6 +217,7 @@ def _advance(loop: SceneLoop, dt: float) -> None:
     dist_px = after.distances_px(tasks) if after.seen else np.full(2 * len(tasks), np.nan)
     s = np.linalg.svd(J, compute_uv=False)
     row = dict(
+        rows=2 * len(tasks),  # of (58): which task this sample served
         image_px=float(np.max(dist_px)),
         sigma_ratio=float(s[-1] / s[0]),
         **{f"P{i + 1}_to_line_mm": 1e3 * _to_line_m(st["S"], P, i) for i in range(3)},
@@ -256,8 +257,11 @@ def build(params) -> SceneLoop:
 
 
 def configure(loop: SceneLoop, params) -> None:
+    task_changed = params.get("task", loop.params["task"]) != loop.params["task"]
     loop.params.update(params)
     loop.state["rig"] = make_rig(loop.params)
+    if task_changed and loop.converged:
+        loop.stop_reason = None  # converged on the old task: Play goes on with the new one
 
 
 # --- the view ----------------------------------------------------------------------------------
@@ -307,8 +311,8 @@ def _image(loop: SceneLoop, sight: Sight, i: int) -> np.ndarray:
         draw_marks(img, tool[k][None], colour, "dot", 4.5)
     for name, q in (("S1", st[0]), ("S2", st[1]), ("P1", tool[0]), ("P2", tool[1]),
                     ("P3", tool[2]), *((("S3", st[2]), ("S4", st[3])) if six else ())):  # fmt: skip
-        cv2.putText(img, name, (int(q[0]) + 8, int(q[1]) - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
-                    (60, 60, 60), 1, cv2.LINE_AA)  # fmt: skip
+        cv2.putText(img, name, (int(q[0]) + 9, int(q[1]) - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
+                    (40, 40, 40), 2, cv2.LINE_AA)  # fmt: skip
     return img
 
 
@@ -321,7 +325,7 @@ def _readout(loop: SceneLoop, sight: Sight, P: np.ndarray) -> str:
     dist = sight.distances_px(tasks)
     rows = "\n".join(
         f"| P{t.point + 1} to {'L' if t.line == (0, 1) else 'M'} | {c + 1} | "
-        f"{e[2 * j + c] / lam3[2 * j + c]:+.2e} | {dist[2 * j + c]:.3f} | "
+        f"{e[2 * j + c] / lam3[2 * j + c]:+.1e} | {dist[2 * j + c]:.3f} | "
         f"{1e3 * _to_line_m(S, P, t.point):.3f} |"
         for j, t in enumerate(tasks)
         for c in range(2)
@@ -329,7 +333,7 @@ def _readout(loop: SceneLoop, sight: Sight, P: np.ndarray) -> str:
     angle = np.degrees(sv.plane_angle(rig[0].centre_world, rig[1].centre_world, S[0], S[1]))
     text = (
         f"**the errors (58)**, one triple product (57) per task and camera:\n\n"
-        f"| task | camera | e / λ³ | image distance [px] | 3D distance [mm] |\n"
+        f"| task | cam | e / λ³ | image [px] | 3D [mm] |\n"
         f"|---|---|---|---|---|\n{rows}\n\n"
         f"**the Jacobian (59)** / λ³, {J.shape[0]}x6, for the tool screw "
         f"[Tx Ty Tz ωx ωy ωz] about the tip in base axes:\n\n"
@@ -343,7 +347,9 @@ def _readout(loop: SceneLoop, sight: Sight, P: np.ndarray) -> str:
         text += (
             "\n\n**singular configuration**: S1, S2 and both optical centres lie in one plane. "
             "Both cameras measure only the distance to that plane: a point can sit on the "
-            "image line in both images and still be off L."
+            "image line in both images and still be off L. In that plane J has rank 1 (σ_min "
+            f"/ σ_max = {s[-1] / s[0]:.1e} here; at rounding level with exact calibration, "
+            "larger when the believed cameras' planes do not quite coincide)."
         )
     if loop.state.get("limited") is not None:
         text += "\n\nThe arm reached a joint or velocity limit on the way."
@@ -399,8 +405,10 @@ def _draw(loop: SceneLoop) -> View:
         Plot("σ_min / σ_max of J (log)", t, (("J", pos("sigma_ratio")),), log_y=True),
     ]  # fmt: skip
     last = loop.rows[-1] if loop.rows else None
+    worst = max((last[f"P{i + 1}_to_line_mm"] for i in constrained), default=0.0) if last else 0
+    names = ", ".join(f"P{i + 1}" for i in constrained)
     metric = (
-        f"image {last['image_px']:.3f} px · P1 to L {last['P1_to_line_mm']:.3f} mm"
+        f"image {last['image_px']:.3f} px · 3D {worst:.3f} mm (worst of {names})"
         if last
         else "press Play"
     )
@@ -421,7 +429,10 @@ def _draw(loop: SceneLoop) -> View:
 
 # --- guided steps ------------------------------------------------------------------------------
 def _done(loop, task: str) -> bool:
-    return loop.params["task"] == task and loop.converged
+    """Converged on ``task`` itself (the last sample was taken with its rows)."""
+    last = loop.rows[-1] if loop.rows else {}
+    return (loop.params["task"] == task and loop.converged
+            and last.get("rows") == 2 * len(TASKS[task]))  # fmt: skip
 
 
 def _calibration_off(p) -> bool:
@@ -473,8 +484,10 @@ STEPS = (
         "The singular configuration",
         "Turn L into a plane that holds both optical centres: then both cameras' planes are "
         "that one plane, and in each image L lies on the other camera's epipolar line of P1 "
-        "(blue). The two rows of (58) measure the same thing, J loses rank (σ_min / σ_max "
-        "drops to rounding level on L) and moving P1 within the plane is not observed.",
+        "(blue). The two rows of (58) measure the same thing: in that plane J has rank 1 "
+        "(σ_min / σ_max in the readout and the plot falls to about 1e-7 with exact "
+        "calibration; calibration errors blur it) and moving P1 within the plane is not "
+        "observed.",
         "Set line_tilt_deg = 0 (the line folder) and play task 2-DOF: the image errors go to "
         "zero, yet P1 stops centimetres from L.",
         lambda loop, p: p["line_tilt_deg"] == 0.0 and _done(loop, tuple(TASKS)[0]),

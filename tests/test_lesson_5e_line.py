@@ -147,3 +147,17 @@ def test_the_view_shows_the_singular_configuration() -> None:
         "3D distance to the line [mm] (log)"
     }
     assert loop.stop_reason == "converged"
+
+
+def test_a_new_task_is_not_done_by_the_old_tasks_convergence() -> None:
+    """Converged on 2-DOF, then task = 6-DOF: the run is no longer converged, step 4 waits for
+    play, and the status line reports the worst of the task's points."""
+    params = LESSON.defaults()
+    loop = LESSON.build(params).run()
+    assert loop.converged
+    six = LESSON.resolve({**params, "task": SIX})
+    LESSON.configure(loop, six)
+    assert not loop.converged and not LESSON.steps[3].done(loop, six)
+    assert "worst of P1, P2, P3" in loop.view().metric
+    loop.run()
+    assert loop.converged and LESSON.steps[3].done(loop, six)
