@@ -20,6 +20,7 @@ import numpy as np
 
 from app import geometry as geo
 from app import stereo_ibvs as sv
+from app.control.pbvs_point import distance_to_line
 from app.image_marks import draw_image_line, draw_marks
 from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
 from app.robot import PandaArm
@@ -187,13 +188,6 @@ class Sight:
         return J, e
 
 
-def line_distance_m(P, A, B) -> float:
-    """Distance [m] of the point P from the line through A and B (the 3D truth)."""
-    d = (B - A) / np.linalg.norm(B - A)
-    r = P - A
-    return float(np.linalg.norm(r - (r @ d) * d))
-
-
 # --- the loop ----------------------------------------------------------------------------------
 def _tool_world(loop: SceneLoop) -> np.ndarray:
     return geo.transform_points(loop.state["arm"].T_world_ee(), loop.state["P_ee"])
@@ -237,7 +231,7 @@ def _advance(loop: SceneLoop, dt: float) -> None:
 def _to_line_m(S, P, i: int) -> float:
     """Tool point i's 3D distance from its line: L (S1 S2) for P1 and P2, M (S3 S4) for P3."""
     A, B = (S[0], S[1]) if i < 2 else (S[2], S[3])
-    return line_distance_m(P[i], A, B)
+    return distance_to_line(P[i], A, B)
 
 
 def build(params) -> SceneLoop:
