@@ -123,7 +123,7 @@ def _serve(args) -> int:
 
 
 def _lesson(lesson_id: str):
-    from app.lesson import UnknownLesson, get_lesson
+    from app.course.lesson import UnknownLesson, get_lesson
 
     try:
         return get_lesson(lesson_id)
@@ -132,7 +132,7 @@ def _lesson(lesson_id: str):
 
 
 def _lessons() -> int:
-    from app.lesson import all_lessons
+    from app.course.lesson import all_lessons
 
     rows = [(lesson.id, lesson.section, lesson.title) for lesson in all_lessons().values()]
     widths = [max(len(r[i]) for r in rows + [("id", "section", "title")]) for i in range(3)]
@@ -142,7 +142,7 @@ def _lessons() -> int:
 
 
 def _parse_settings(lesson, settings: list[str]) -> dict:
-    from app.lesson import ParamError
+    from app.course.lesson import ParamError
 
     texts = {}
     for item in settings:
@@ -183,7 +183,7 @@ def _param_table(lesson) -> str:
 
 
 def _run(args) -> int:
-    from app.lesson import ParamError
+    from app.course.lesson import ParamError
 
     lesson = _lesson(args.lesson)
     if args.help_params:
@@ -260,7 +260,7 @@ def _fmt(value) -> str:
 
 
 def _check(ids: list[str]) -> int:
-    from app.lesson import all_lessons
+    from app.course.lesson import all_lessons
 
     lessons = [_lesson(i) for i in ids] if ids else list(all_lessons().values())
     failed = total = 0
@@ -268,9 +268,10 @@ def _check(ids: list[str]) -> int:
         for check in lesson.checks:
             total += 1
             t0 = time.perf_counter()
+            broken: tuple = ()
             try:
                 result = check.run()
-                ok, detail = result.ok, result.detail
+                ok, detail, broken = result.ok, result.detail, result.failed
             except Exception as err:  # a crashing check is a failed check, with its reason
                 ok, detail = False, f"raised {type(err).__name__}: {err}"
             failed += not ok
@@ -280,6 +281,8 @@ def _check(ids: list[str]) -> int:
                 f"{detail}",
                 flush=True,
             )
+            for claim in broken:  # what broke, by name: the figure and the bound it missed
+                print(f"      not met: {claim.describe()}", flush=True)
     print(f"{total - failed} passed, {failed} failed")
     return EXIT_FAILED if failed else 0
 

@@ -18,13 +18,13 @@ import time
 
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Camera, Intrinsics
 from app.control.ibvs import ResolvedRateIbvs
-from app.loop import LoopSettings, ServoLoop
-from app.render import Overlay, TargetRenderer
-from app.robot import IdealDevice, PandaArm, panda_home_T_world_ee
-from app.scene import EyeInHandScene, square_target
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.imaging.render import Overlay, TargetRenderer
+from app.robot.devices import IdealDevice, PandaArm, panda_home_T_world_ee
+from app.sim.servo_loop import LoopSettings, ServoLoop
+from app.world.scene import EyeInHandScene, square_target
 
 START = geo.pose_from_xyz_deg([0.15, -0.1, 1.0, 10, -10, 50])
 GOAL = geo.pose_from_xyz_deg([0, 0, 0.75, 0, 0, 0])

@@ -1,1 +1,1 @@
-"""The lessons: one module per lesson id, each declaring ``LESSON`` (see app/lesson.py)."""
+"""The lessons: one module per lesson id, each declaring ``LESSON`` (see app/course/lesson.py)."""

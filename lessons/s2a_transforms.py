@@ -12,14 +12,14 @@ import math
 
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Camera, Intrinsics
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.render import Overlay, TargetRenderer
-from app.robot import PANDA_HOME_Q, PandaArm
-from app.scene import square_target
-from app.scene_loop import SceneLoop
-from app.view import ArrowSet, CameraView, Frame, ImagePanel, PointSet, TexturedPlane, View
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import ArrowSet, CameraView, Frame, ImagePanel, PointSet, TexturedPlane, View
+from app.imaging.render import Overlay, TargetRenderer
+from app.robot.devices import PANDA_HOME_Q, PandaArm
+from app.world.scene import square_target
 
 ID = "2a-transforms"
 JOINTS = tuple(f"q{i + 1}" for i in range(7))

@@ -10,11 +10,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from app import geometry as geo
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.robot import T_EE_CAM_DEFAULT, IdealDevice, PandaArm, panda_home_T_world_ee
-from app.scene_loop import SceneLoop
-from app.view import SCREW_COLUMNS, ArrowSet, Frame, Plot, PointSet, Polyline, View, markdown_matrix
+from app.core import geometry as geo
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import (
+    SCREW_COLUMNS,
+    ArrowSet,
+    Frame,
+    Plot,
+    PointSet,
+    Polyline,
+    View,
+    markdown_matrix,
+)
+from app.robot.devices import T_EE_CAM_DEFAULT, IdealDevice, PandaArm, panda_home_T_world_ee
 
 ID = "2b-velocity"
 ARROW_COLOR = (220, 40, 40)

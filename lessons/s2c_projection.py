@@ -16,8 +16,8 @@ from functools import cached_property
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app.camera import (
+from app.core import geometry as geo
+from app.core.camera import (
     AffineFit,
     AffineProjection,
     Camera,
@@ -26,10 +26,10 @@ from app.camera import (
     fit_affine,
     perspective_linearization,
 )
-from app.image_marks import draw_message
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.scene_loop import SceneLoop
-from app.view import CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
+from app.imaging.marks import draw_message
 
 ID = "2c-projection"
 

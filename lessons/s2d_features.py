@@ -4,8 +4,8 @@ A fixed camera looks at a plate that carries a polygon, two dots P1 and P2, a ci
 bar. Pose sliders move the plate in the camera frame; every feature parameter the tutorial
 lists is computed twice, from geometry (the exact projection F(pose)) and by OpenCV from the
 rendered image, and the two are compared against a tolerance derived from the rendering's
-anti-aliasing (app.render_features.edge_bound_px) and the measuring methods' own biases
-(app.feature_params.method_biases).
+anti-aliasing (app.imaging.render_features.edge_bound_px) and the measuring methods' own biases
+(app.core.feature_params.method_biases).
 """
 
 from __future__ import annotations
@@ -15,13 +15,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app import feature_params as fp
-from app import geometry as geo
-from app.camera import Intrinsics
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.render_features import FeatureRenderer, draw_overlay, edge_bound_px
-from app.scene_loop import SceneLoop
-from app.view import CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, TexturedPlane, View
+from app.core import feature_params as fp
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import (
+    CameraView,
+    Frame,
+    ImagePanel,
+    Plot,
+    PointSet,
+    Polyline,
+    TexturedPlane,
+    View,
+)
+from app.imaging.render_features import FeatureRenderer, draw_overlay, edge_bound_px
 
 ID = "2d-features"
 TARGET = fp.FeatureTarget()

@@ -7,7 +7,7 @@ the postures of a calibration: the hand camera's intrinsics are recovered from i
 board (``cv2.calibrateCamera``), its mount ``e_x_c`` from the arm's motions
 (``cv2.calibrateHandEye``). Noise: Gaussian, added to every corner found in the (clean)
 rendered images. A calibration is recomputed when its parameters change (at the next tick);
-the measurements and the calibrations are :mod:`app.calibration_workcell`'s.
+the measurements and the calibrations are :mod:`app.calibration.workcell`'s.
 """
 
 from __future__ import annotations
@@ -17,9 +17,8 @@ import functools
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app.calibration import DISTORTION_MODELS, HAND_EYE_METHODS, pose_error
-from app.calibration_workcell import (
+from app.calibration.calibrate import DISTORTION_MODELS, HAND_EYE_METHODS
+from app.calibration.workcell import (
     DEFAULT_SETTING,
     Calibrations,
     CalibrationStation,
@@ -30,12 +29,14 @@ from app.calibration_workcell import (
     renderers,
     workcell,
 )
-from app.camera import Camera, Intrinsics
-from app.configurations import CONFIGURATIONS, Workcell, arm_skeleton_world, draw_polyline
-from app.image_marks import draw_marks
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.scene_loop import SceneLoop
-from app.view import CameraView, Frame, ImagePanel, Plot, Polyline, TexturedPlane, View
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.core.errors import pose_error
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import CameraView, Frame, ImagePanel, Plot, Polyline, TexturedPlane, View
+from app.imaging.marks import draw_marks
+from app.world.configurations import CONFIGURATIONS, Workcell, arm_skeleton_world, draw_polyline
 
 ID = "2e-configurations"
 ARM_MODES = ("sway", "intrinsic views", "hand-eye stations", "still")
@@ -122,7 +123,7 @@ EQUATIONS = (
 )
 
 
-# --- the calibrations (app.calibration_workcell), and their errors against the noise ---------
+# --- the calibrations (app.calibration.workcell), and their errors against the noise ---------
 
 
 @functools.lru_cache(maxsize=8)

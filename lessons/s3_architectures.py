@@ -9,8 +9,32 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app.architectures import (
+from app.control.ibvs import ResolvedRateIbvs, ServoFault
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.core.errors import hand_eye_estimate
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import (
+    CameraView,
+    Frame,
+    ImagePanel,
+    Plot,
+    PointSet,
+    Polyline,
+    TexturedPlane,
+    View,
+)
+from app.imaging.marks import draw_message
+from app.imaging.render import Overlay, TargetRenderer
+from app.robot.joint_servo import (
+    design_pd,
+    overshoot,
+    panda_joint_plant,
+    sampled_equivalent,
+    step_response,
+)
+from app.sim.architectures import (
     ArchitectureRun,
     DynamicPanda,
     ImageTask,
@@ -19,24 +43,8 @@ from app.architectures import (
     RunSettings,
     direct_period_limit,
     direct_spectral_radius,
-    look_at,
 )
-from app.calibration import hand_eye_estimate
-from app.camera import Camera, Intrinsics
-from app.control.ibvs import ResolvedRateIbvs, ServoFault
-from app.image_marks import draw_message
-from app.joint_servo import (
-    design_pd,
-    overshoot,
-    panda_joint_plant,
-    sampled_equivalent,
-    step_response,
-)
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
-from app.render import Overlay, TargetRenderer
-from app.scene import EyeInHandScene, square_target
-from app.scene_loop import SceneLoop
-from app.view import CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, TexturedPlane, View
+from app.world.scene import EyeInHandScene, square_target
 
 ID = "3-architectures"
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
@@ -294,7 +302,7 @@ def _image_task(arm: DynamicPanda, camera: Camera) -> ImageTask:
 
 
 def _point_task(params, camera: Camera) -> PointTask:
-    T_world_cam = look_at(FIXED_CAMERA_EYE, FIXED_CAMERA_LOOK_AT)
+    T_world_cam = geo.look_at(FIXED_CAMERA_EYE, FIXED_CAMERA_LOOK_AT)
     return PointTask(S_WORLD, camera, T_world_cam, T_world_cam, params["endpoint"])
 
 

@@ -4,26 +4,22 @@ The Panda's fingertip P (the TCP) is driven to a stationing point S. A fixed cam
 24) or a camera on the hand (eqs 23, 25) measures points exactly in its own frame (the
 reconstruction of IV-C is not the topic); what the controller gets wrong is what it
 *believes*: the camera's pose (in the world, or on the hand) and the robot's kinematics (a
-Panda model with longer links and a joint offset, :mod:`app.kinematic_error`). The command is
+Panda model with longer links and a joint offset, :mod:`app.robot.kinematic_error`). The command is
 a translation of P (3-DOF, the hand keeps its orientation) or the minimum-norm screw
-``A(P)^+ u3`` (eqs 27, 28). The run is a :class:`app.station.Station` (shared with lesson
-4a-point-to-line), drawn as :mod:`app.station_view` draws one.
+``A(P)^+ u3`` (eqs 27, 28). The run is a :class:`app.course.runs.station.Station` (shared with
+lesson 4a-point-to-line), drawn as :mod:`app.course.views.station` draws one.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Camera
-from app.configurations import arm_skeleton_world
 from app.control import pbvs_point as pp
 from app.control.ibvs import ServoFault
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.render import CURRENT, DESIRED, ERROR, TRAIL
-from app.robot import T_EE_CAM_DEFAULT
-from app.scene_loop import SceneLoop
-from app.station import (
+from app.core import geometry as geo
+from app.core.camera import Camera
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.runs.station import (
     INTRINSICS,
     PERIOD_S,
     Sample,
@@ -36,7 +32,9 @@ from app.station import (
     station_loop,
     tool_point_ee,
 )
-from app.station_view import (
+from app.course.scene_loop import SceneLoop
+from app.course.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
+from app.course.views.station import (
     BELIEVED,
     FIXED_FRUSTUM_M,
     GOAL,
@@ -47,7 +45,9 @@ from app.station_view import (
     camera_image,
     positive,
 )
-from app.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
+from app.imaging.render import CURRENT, DESIRED, ERROR, TRAIL
+from app.robot.devices import T_EE_CAM_DEFAULT
+from app.world.configurations import arm_skeleton_world
 
 ID = "4a-point-to-point"
 CAMERAS = ("fixed", "eye-in-hand")
@@ -57,7 +57,7 @@ SCREWS = ("3-DOF", "full screw")
 S_WORLD = np.array([0.55, 0.04, 0.755])  # [m] 13 cm ahead of the fingertip's start, a bit aside
 FIXED_EYE = (0.75, -0.55, 1.0)  # [m] the fixed camera, about 0.7 m from the work ...
 FIXED_LOOKS_AT = (0.49, 0.02, 0.77)  # ... looking between the fingertip and S
-# The hand camera of app/robot.py tilted 25 deg toward the fingers: it sees the fingertip
+# The hand camera of app/robot/devices.py tilted 25 deg toward the fingers: it sees the fingertip
 # (at about (320, 392) px) and the space ahead of it.
 T_EE_CAM_4A = T_EE_CAM_DEFAULT @ geo.make_pose(geo.rotation_xyz(np.radians(-25.0), 0.0, 0.0))
 

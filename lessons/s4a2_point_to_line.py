@@ -6,7 +6,7 @@ the rod's points) exactly in its frame. One point: ``u = -k A(P)^+ E_pl`` (29). 
 the rotation (30) turns the rod parallel to the line while the translation (31) takes P1 to
 it. What the task leaves free (sliding along the line, turning about it) can be added to the
 command with sliders, and a push across the line shows a constrained direction. The run is a
-:class:`app.station.Station`, as in lesson 4a-point-to-point.
+:class:`app.course.runs.station.Station`, as in lesson 4a-point-to-point.
 """
 
 from __future__ import annotations
@@ -15,16 +15,12 @@ import contextlib
 
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Camera
-from app.configurations import arm_skeleton_world
 from app.control import pbvs_point as pp
 from app.control.ibvs import ServoFault
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.render import CURRENT, DESIRED, ERROR, TRAIL
-from app.robot import T_EE_CAM_DEFAULT
-from app.scene_loop import SceneLoop
-from app.station import (
+from app.core import geometry as geo
+from app.core.camera import Camera
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.runs.station import (
     INTRINSICS,
     PERIOD_S,
     Sample,
@@ -37,7 +33,9 @@ from app.station import (
     station_loop,
     tool_point_ee,
 )
-from app.station_view import (
+from app.course.scene_loop import SceneLoop
+from app.course.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
+from app.course.views.station import (
     BELIEVED,
     FIXED_FRUSTUM_M,
     GOAL,
@@ -47,7 +45,9 @@ from app.station_view import (
     camera_image,
     positive,
 )
-from app.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
+from app.imaging.render import CURRENT, DESIRED, ERROR, TRAIL
+from app.robot.devices import T_EE_CAM_DEFAULT
+from app.world.configurations import arm_skeleton_world
 
 ID = "4a-point-to-line"
 POINTS = ("one point (29)", "two points (30)-(31)")

@@ -6,20 +6,21 @@ pixels, with the camera the controller believes); the error ``e_x_e*`` (32) agai
 stationing pose ``t_x_e*`` is turned into a screw by the angle-axis laws (33)-(34). Three
 setups: a camera on the hand (EOL), a standing camera that does not look at the hand (EOL),
 and the same standing camera watching a marker on the hand (ECL). The run is
-:mod:`app.pbvs_run`'s (lesson 5f builds it too), drawn by :class:`app.pose_view.PoseView`;
-the checks compare it with lesson 5d's IBVS run (:mod:`app.ibvs_run`).
+:mod:`app.course.runs.pbvs`'s (lesson 5f builds it too), drawn by
+:class:`app.course.views.pose.PoseView`;
+the checks compare it with lesson 5d's IBVS run (:mod:`app.course.runs.ibvs`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from app import geometry as geo
-from app import ibvs_run
-from app.lesson import Check, CheckResult, Equation, Lesson, Step, resolve_params
-from app.pbvs_run import PARAMS, STARTS, build, configure
-from app.pose_loop import ECL, PoseScene, chord_deviation
-from app.pose_view import PoseView
+from app.core import geometry as geo
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Step, resolve_params
+from app.course.runs import ibvs as ibvs_run
+from app.course.runs.pbvs import PARAMS, STARTS, build, configure
+from app.course.views.pose import PoseView
+from app.sim.pose_loop import ECL, PoseScene, chord_deviation
 
 ID = "4b-pose-based"
 

@@ -27,23 +27,24 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from app import feature_params as fp
-from app import geometry as geo
-from app.calibration import pose_error
-from app.camera import Intrinsics
+from app.core import feature_params as fp
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.core.errors import pose_error
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import ArrowSet, Frame, Plot, PointSet, Polyline, TexturedPlane, View
+from app.course.views.stereo import rig_views
 from app.estimation import pnp
 from app.estimation.absolute_orientation import AbsoluteOrientation, absolute_orientation
 from app.estimation.ekf import EkfSettings, PoseEkf
 from app.estimation.ellipse_pose import CirclePose, circle_poses
 from app.estimation.jitter_lag import jitter, lag
-from app.estimation.stereo import Triangulation
-from app.image_marks import draw_marks
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.render import Overlay, TargetRenderer
-from app.scene import square_target
-from app.scene_loop import SceneLoop
-from app.stereo_rig import RigCamera, StereoRig
-from app.view import ArrowSet, Frame, Plot, PointSet, Polyline, TexturedPlane, View
+from app.estimation.stereo import Triangulation, triangulate_rig
+from app.imaging.marks import draw_marks
+from app.imaging.render import Overlay, TargetRenderer
+from app.world.scene import square_target
+from app.world.stereo_rig import RigCamera, StereoRig
 
 ID = "4c-estimation"
 ESTIMATORS = ("ellipse", "4 coplanar points", "6+ points", "EKF", "stereo point", "stereo pose")
@@ -376,7 +377,7 @@ def _points6(e: Estimates, intr: Intrinsics) -> None:
 
 def _stereo(e: Estimates, rig: StereoRig) -> None:
     """Two cameras: every point by (36), then the pose by absolute orientation."""
-    e.stereo = rig.triangulate(e.px)
+    e.stereo = triangulate_rig(rig, e.px)
     truth = geo.transform_points(e.T_world_target, POINTS)
     both = np.all(np.isfinite(e.stereo.points_a), axis=1)
     if not both.any():
@@ -590,7 +591,7 @@ def draw(loop: SceneLoop) -> View:
     images = [
         camera_image(rig[i], e, i, estimator, message) if i in cams else None for i in range(2)
     ]
-    frusta, panels = rig.views(images, CAPTIONS)
+    frusta, panels = rig_views(rig, images, CAPTIONS)
     Tw = e.T_world_target
     truth_points = geo.transform_points(Tw, POINTS)
     frames = [Frame("world", np.eye(4), 0.1, "0"), Frame("target", Tw, 0.08, "t")]

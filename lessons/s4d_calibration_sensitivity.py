@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Intrinsics
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step, get_lesson
+from app.course.scene_loop import SceneLoop
+from app.course.view import CameraView, Plot, PointSet, View
 from app.estimation.stereo import triangulate
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step, get_lesson
-from app.scene_loop import SceneLoop
-from app.sweep import Sweep, run_sweep
-from app.view import CameraView, Plot, PointSet, View
+from app.sim.sweep import Sweep, run_sweep
 
 ID = "4d-calibration-sensitivity"
 LAWS = {  # name: (lesson, the parameters that select the law), colour

@@ -4,7 +4,7 @@ One point P = (x, y, z) in the camera frame (x right, y down, z forward) and its
 (47), live as numbers; each column drawn as the image-plane velocity field that a unit motion
 along that degree of freedom causes over the whole image (a plane of points at the point's
 depth z); ``n_points`` points stacked into the (2n x 6) Jacobian (48), its size and rank.
-The sign convention (app/features.py): (47) is a point moving with screw (T, Omega) before a
+The sign convention (app/core/features.py): (47) is a point moving with screw (T, Omega) before a
 fixed camera; a camera moving with screw v among static points sees them move with -v.
 """
 
@@ -15,13 +15,13 @@ from functools import cached_property, lru_cache
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Intrinsics
-from app.features import StackedJacobian, jacobian_camera_motion, jacobian_point_motion
-from app.jacobian_fields import COLUMN_NAMES, column_fields, image_grid
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.scene_loop import SceneLoop
-from app.view import CameraView, Frame, ImagePanel, PointSet, View
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.core.features import StackedJacobian, jacobian_camera_motion, jacobian_point_motion
+from app.core.jacobian_fields import COLUMN_NAMES, column_fields, image_grid
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import CameraView, Frame, ImagePanel, PointSet, View
 
 ID = "5a-image-jacobian"
 

@@ -7,7 +7,7 @@ For one point the camera can move along a null-space vector (53) (an ideal devic
 SE(3) motion ``T_world_cam0 exp(s n)``) while the point's image stands still.
 
 The camera here moves among static points, so J is the camera-motion Jacobian
-(``-`` eq (47), see :mod:`app.features`); its null space is that of (47).
+(``-`` eq (47), see :mod:`app.core.features`); its null space is that of (47).
 """
 
 from __future__ import annotations
@@ -15,12 +15,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Intrinsics
 from app.control.ibvs import ServoFault
-from app.features import jacobian_camera_motion, jacobian_point_motion
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-from app.null_space import (
+from app.control.null_space import (
     condition_number,
     general_solution,
     image_acceleration,
@@ -30,8 +26,12 @@ from app.null_space import (
     pseudo_inverse,
     singular_values,
 )
-from app.scene_loop import SceneLoop
-from app.view import CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.core.features import jacobian_camera_motion, jacobian_point_motion
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
 
 ID = "5c-inverse-and-null-space"
 CAMERA = Intrinsics()  # lambda = 8 mm, 10 um pixels, 640 x 480
@@ -179,7 +179,7 @@ def _advance(loop: SceneLoop, dt: float) -> None:
 
 def predicted_drift_px(params) -> float:
     """The second-order drift [px] of the first point at the turning point ``s = amount``:
-    ``amount^2 / 2 * |d^2 uv / ds^2|`` (:func:`app.null_space.image_acceleration`)."""
+    ``amount^2 / 2 * |d^2 uv / ds^2|`` (:func:`app.control.null_space.image_acceleration`)."""
     n = motion_screw(params)
     if n is None:
         return 0.0

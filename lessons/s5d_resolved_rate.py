@@ -1,6 +1,6 @@
 """Lesson 5d-resolved-rate: classic 4-point IBVS, eye-in-hand (tutorial V-D, eqs 54-55, VII).
 
-The run (its parameters, the loop, the live configure) is :mod:`app.ibvs_run`'s, which
+The run (its parameters, the loop, the live configure) is :mod:`app.course.runs.ibvs`'s, which
 lessons 4b and 5f build too.
 """
 
@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from app import geometry as geo
-from app.ibvs_run import PARAMS, build, configure
-from app.lesson import Check, CheckResult, Equation, Lesson, Step
-from app.reference import visp_ibvs_4pts
-from app.scene import square_target
+from app.core import geometry as geo
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Step
+from app.course.runs.ibvs import PARAMS, build, configure
+from app.sim.visp_reference import visp_ibvs_4pts
+from app.world.scene import square_target
 
 ID = "5d-resolved-rate"
 

@@ -16,13 +16,15 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app import stereo_ibvs as sv
-from app.image_marks import draw_image_line, draw_marks
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
-from app.scene_loop import SceneLoop
-from app.stereo_rig import StereoRig
-from app.view import SCREW_COLUMNS, Frame, Plot, PointSet, Polyline, View, markdown_matrix
+from app.control import stereo as sv
+from app.core import geometry as geo
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import SCREW_COLUMNS, Frame, Plot, PointSet, Polyline, View, markdown_matrix
+from app.course.views.stereo import rig_views
+from app.estimation.stereo import triangulate_rig
+from app.imaging.marks import draw_image_line, draw_marks
+from app.world.stereo_rig import StereoRig
 
 ID = "5e-stereo-point"
 RIG_CENTRE = (1.3, 0.0, 0.8)  # [m] world
@@ -70,12 +72,12 @@ def image_points(rig: StereoRig, P_world: np.ndarray) -> np.ndarray:
 
 def stacked_jacobian(rig: StereoRig, P_world: np.ndarray) -> np.ndarray:
     """The 4x6 Jacobian of V-E-1, (47) stacked: f_dot = J r_dot, r_dot the tool's screw in
-    the base frame (:func:`app.stereo_ibvs.stacked_point_jacobian` with F the base).
+    the base frame (:func:`app.control.stereo.stacked_point_jacobian` with F the base).
 
     Depths come from the triangulated point (36), in the believed cameras.
     """
     px = rig.measure(P_world[None])
-    P_est = rig.triangulate(px).points_a[0]
+    P_est = triangulate_rig(rig, px).points_a[0]
     return sv.stacked_point_jacobian(
         [cam.believed_uv(q[0]) for cam, q in zip(rig.cameras, px, strict=True)],
         [geo.transform_points(cam.T_cam_world_believed, P_est[None])[0, 2] for cam in rig.cameras],
@@ -147,7 +149,8 @@ def _draw(loop: SceneLoop) -> View:
     trail = np.array([[r["x"], r["y"], r["z"]] for r in loop.rows[-TRAIL:]]).reshape(-1, 3)
     trail = np.vstack([loop.state["start"][None], trail])
     images = [_image(rig, i, f, f_goal, trail) for i in range(2)]
-    frusta, panels = rig.views(
+    frusta, panels = rig_views(
+        rig,
         images,
         [
             "camera 1: goal (red ring), point (green)",

@@ -18,15 +18,17 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app import stereo_ibvs as sv
+from app.control import stereo as sv
 from app.control.pbvs_point import distance_to_line
-from app.image_marks import draw_image_line, draw_marks
-from app.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
-from app.robot import PandaArm
-from app.scene_loop import SceneLoop
-from app.stereo_rig import StereoRig
-from app.view import SCREW_COLUMNS, Frame, Plot, PointSet, Polyline, View, markdown_matrix
+from app.core import geometry as geo
+from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
+from app.course.scene_loop import SceneLoop
+from app.course.view import SCREW_COLUMNS, Frame, Plot, PointSet, Polyline, View, markdown_matrix
+from app.course.views.stereo import rig_views
+from app.estimation.stereo import triangulate_rig
+from app.imaging.marks import draw_image_line, draw_marks
+from app.robot.devices import PandaArm
+from app.world.stereo_rig import StereoRig
 
 ID = "5e-stereo-line"
 PERIOD_S = 0.04  # [s] a 25 Hz camera
@@ -176,7 +178,7 @@ class Sight:
 
     def jacobian(self, tasks) -> tuple[np.ndarray, np.ndarray]:
         """(J, e): (59) and (58) for the tool screw about the triangulated tip, base axes."""
-        P_est = self.rig.triangulate(self.px_tool).points_a
+        P_est = triangulate_rig(self.rig, self.px_tool).points_a
         T_world_F = geo.make_pose(None, P_est[0])
         T_cams_F, depths = [], []
         for cam in self.rig.cameras:
@@ -386,7 +388,7 @@ def _draw(loop: SceneLoop) -> View:
         f"camera {i + 1}: L (red), the error (magenta), camera {2 - i}'s epipolar line of P1 (blue)"
         for i in range(2)
     ]
-    frusta, panels = rig.views(images, captions)
+    frusta, panels = rig_views(rig, images, captions)
     t = np.array([r["t"] for r in loop.rows])
     pos = lambda key: np.array([max(r[key], 1e-9) for r in loop.rows])  # noqa: E731
     constrained = sorted({task.point for task in tasks})

@@ -2,8 +2,9 @@
 side (tutorial V-F, with the calibration sensitivity of IV-D).
 
 Lesson 5d's IBVS (55) and lesson 4b's eye-in-hand PBVS (32)-(34) (the runs of
-:mod:`app.ibvs_run` and :mod:`app.pbvs_run`) are built from the same start and the same goal
-image, stepped together (:class:`app.side_by_side.SideBySide`) and drawn in one scene: the
+:mod:`app.course.runs.ibvs` and :mod:`app.course.runs.pbvs`) are built from the same start and the
+same goal
+image, stepped together (:class:`app.sim.side_by_side.SideBySide`) and drawn in one scene: the
 IBVS camera (orange, with its image) and the PBVS camera (a purple ghost), both trails in one
 camera image. The calibration errors and the depth choices act on both laws as in their own
 lessons.
@@ -16,10 +17,9 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app import ibvs_run, pbvs_run
 from app.control.ibvs import ResolvedRateIbvs
-from app.lesson import (
+from app.core import geometry as geo
+from app.course.lesson import (
     Check,
     CheckResult,
     Equation,
@@ -29,12 +29,14 @@ from app.lesson import (
     borrow_param,
     resolve_params,
 )
-from app.pbvs_run import CAL, STATIONING
-from app.pose_loop import chord_deviation
-from app.pose_view import GHOST_COLOR, PoseView
-from app.render import SHIFT, SUB, Overlay, TargetRenderer
-from app.side_by_side import SideBySide
-from app.view import CameraView, ImagePanel, Plot, Polyline, View
+from app.course.runs import ibvs as ibvs_run
+from app.course.runs import pbvs as pbvs_run
+from app.course.runs.pbvs import CAL, STATIONING
+from app.course.view import CameraView, ImagePanel, Plot, Polyline, View
+from app.course.views.pose import GHOST_COLOR, PoseView
+from app.imaging.render import SHIFT, SUB, Overlay, TargetRenderer
+from app.sim.pose_loop import chord_deviation
+from app.sim.side_by_side import SideBySide
 
 ID = "5f-ibvs-vs-pbvs"
 LABELS = ("IBVS", "PBVS")
@@ -128,7 +130,7 @@ _SHARED = ("robot", "side", "period", "noise_px", "focal_error", "hand_eye_error
 
 
 def ibvs_params(params) -> dict:
-    """Lesson 5d's run's parameters (:mod:`app.ibvs_run`) for this lesson's values."""
+    """Lesson 5d's run's parameters (:mod:`app.course.runs.ibvs`) for this lesson's values."""
     own = ("start", "gain", "depth", "depth_value", "jacobian", "tolerance_px")
     return resolve_params(
         ibvs_run.PARAMS,
@@ -138,8 +140,8 @@ def ibvs_params(params) -> dict:
 
 
 def pbvs_params(params) -> dict:
-    """Lesson 4b's run's parameters (:mod:`app.pbvs_run`: eye-in-hand EOL, the same start) for
-    this lesson's values."""
+    """Lesson 4b's run's parameters (:mod:`app.course.runs.pbvs`: eye-in-hand EOL, the same start)
+    for this lesson's values."""
     return resolve_params(
         pbvs_run.PARAMS,
         pbvs_run.LESSON_ID,

@@ -42,7 +42,7 @@ def run_values(name: str) -> dict:
 
 def make() -> dict[str, np.ndarray]:
     """The arrays of every run, as ``{run}/{array}``."""
-    from app.lesson import get_lesson
+    from app.course.lesson import get_lesson
 
     lesson = get_lesson("5d-resolved-rate")
     out = {}

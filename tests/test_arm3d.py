@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.robot import PANDA_HOME_Q, PandaArm
+from app.robot.devices import PANDA_HOME_Q, PandaArm
 from app.ui.arm3d import panda_visual
 
 

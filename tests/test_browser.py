@@ -17,7 +17,7 @@ import time
 
 import pytest
 
-from app.lesson import get_lesson
+from app.course.lesson import get_lesson
 from app.ui.server import Course
 from app.ui.session import lesson_label
 from tools.chromium import CHROMIUM, launch
@@ -133,7 +133,7 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
 
 def test_every_lesson_opens_in_the_browser(playwright, tmp_path_factory) -> None:
     """The real catalogue: each lesson is picked, shows its title and first step, and draws."""
-    from app.lesson import all_lessons
+    from app.course.lesson import all_lessons
 
     lessons = all_lessons()
     course = Course(port=0, lessons=lessons)

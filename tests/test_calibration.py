@@ -5,22 +5,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.calibration import (
+from app.calibration.calibrate import (
     DISTORTION_MODELS,
     HAND_EYE_METHODS,
     board_pose,
     calibrate_hand_eye,
     calibrate_intrinsics,
     detect_corners,
-    hand_eye_estimate,
     noisy_corners,
-    pose_error,
 )
-from app.camera import Camera, Intrinsics
-from app.configurations import PanTiltHead, Workcell, look_at, reach
-from app.render_grid import Chessboard, GridRenderer
-from app.robot import T_EE_CAM_DEFAULT, PandaArm
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.core.errors import hand_eye_estimate, pose_error
+from app.imaging.chessboard import Chessboard, GridRenderer
+from app.robot.devices import T_EE_CAM_DEFAULT, PandaArm
+from app.world.configurations import PanTiltHead, Workcell, reach
 
 BOARD = Chessboard()
 TRUE = Intrinsics(principal_point_px=(324.5, 236.25), pixel_size_m=(10e-6, 10.2e-6))
@@ -217,7 +216,7 @@ def test_pose_error_and_hand_eye_estimate() -> None:
 
 
 def test_look_at_gives_opencv_axes() -> None:
-    T = look_at([1.0, -1.0, 1.5], [0.2, 0.3, 0.1])
+    T = geo.look_at([1.0, -1.0, 1.5], [0.2, 0.3, 0.1])
     R = T[:3, :3]
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
     assert np.linalg.det(R) == pytest.approx(1.0)
@@ -225,7 +224,7 @@ def test_look_at_gives_opencv_axes() -> None:
     np.testing.assert_allclose(R[:, 2], sight / np.linalg.norm(sight), atol=1e-12)
     assert R[:, 1] @ [0, 0, -1] > 0  # image y points down the world
     with pytest.raises(ValueError, match="along the line of sight"):
-        look_at([0, 0, 1], [0, 0, 0])
+        geo.look_at([0, 0, 1], [0, 0, 0])
 
 
 def test_pan_tilt_head_puts_the_aimed_point_at_the_principal_point() -> None:

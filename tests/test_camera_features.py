@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app import geometry as geo
-from app.camera import Camera, Intrinsics
 from app.control.ibvs import ServoFault, pseudo_inverse_solve
-from app.features import jacobian_camera_motion, jacobian_point_motion, stack, unstack
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.core.features import jacobian_camera_motion, jacobian_point_motion, stack, unstack
 
 LAM = 0.008  # the default focal length [m]
 
@@ -345,7 +345,7 @@ def test_pseudo_inverse_solve_reports_a_non_finite_jacobian_as_servo_fault(rng, 
 
 @pytest.mark.parametrize("n", [1, 4, 25])
 def test_stacked_jacobian_equals_the_reference_functions(rng, n):
-    from app.features import StackedJacobian
+    from app.core.features import StackedJacobian
 
     P = points_in_front(rng, n)
     uv = uv_of(P)

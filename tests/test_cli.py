@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from app import trace as trace_io
 from app.cli import main
+from app.sim import trace as trace_io
 
 
 def vservo(*args: str) -> subprocess.CompletedProcess:

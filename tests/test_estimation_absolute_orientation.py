@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
+from app.core import geometry as geo
 from app.estimation.absolute_orientation import absolute_orientation
 
 

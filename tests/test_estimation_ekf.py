@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Intrinsics
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
 from app.estimation import pnp
 from app.estimation.ekf import EkfSettings, PoseEkf, left_jacobian_so3
 

@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from app import feature_params as fp
-from app import geometry as geo
-from app.camera import Intrinsics
+from app.core import feature_params as fp
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
 from app.estimation.ellipse_pose import circle_poses, cone_of_ellipse
 
 INTR = Intrinsics(pixel_size_m=(10e-6, 11e-6), principal_point_px=(310.0, 252.0))

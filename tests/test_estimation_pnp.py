@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.camera import Intrinsics
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
 from app.estimation import pnp
 
 INTR = Intrinsics(pixel_size_m=(10e-6, 11e-6), principal_point_px=(310.0, 252.0))

@@ -6,12 +6,14 @@ import cv2
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.configurations import look_at
+from app.core import geometry as geo
 from app.estimation.stereo import point_equations, triangulate
 
 FOCAL = (0.008, 0.006)  # [m]
-CAMERAS = (look_at((0.0, 0.2, 0.5), (1.0, 0.0, 0.5)), look_at((0.0, -0.2, 0.5), (1.0, 0.0, 0.5)))
+CAMERAS = (
+    geo.look_at((0.0, 0.2, 0.5), (1.0, 0.0, 0.5)),
+    geo.look_at((0.0, -0.2, 0.5), (1.0, 0.0, 0.5)),
+)
 
 
 def _uv(T_a_cam: np.ndarray, focal: float, P_a: np.ndarray) -> np.ndarray:
@@ -41,7 +43,7 @@ def test_two_and_three_cameras_recover_the_points_exactly() -> None:
     out = triangulate(uv, FOCAL, CAMERAS)
     np.testing.assert_allclose(out.points_a, P, atol=1e-12)
     assert np.all(out.residual_m < 1e-12)
-    third = look_at((0.2, 0.0, 1.2), (1.0, 0.0, 0.5))
+    third = geo.look_at((0.2, 0.0, 1.2), (1.0, 0.0, 0.5))
     out3 = triangulate([*uv, _uv(third, 0.01, P)], (*FOCAL, 0.01), (*CAMERAS, third))
     np.testing.assert_allclose(out3.points_a, P, atol=1e-12)
 
@@ -79,7 +81,7 @@ def test_a_point_seen_by_one_camera_is_not_reconstructed() -> None:
 
 def test_a_short_baseline_is_ill_conditioned() -> None:
     P = _points(5)
-    near = (CAMERAS[0], look_at((0.0, 0.199, 0.5), (1.0, 0.0, 0.5)))
+    near = (CAMERAS[0], geo.look_at((0.0, 0.199, 0.5), (1.0, 0.0, 0.5)))
     wide = triangulate([_uv(T, f, P) for T, f in zip(CAMERAS, FOCAL, strict=True)], FOCAL, CAMERAS)
     short = triangulate([_uv(T, f, P) for T, f in zip(near, FOCAL, strict=True)], FOCAL, near)
     assert np.all(short.condition > 50 * wide.condition)

@@ -1,13 +1,15 @@
-"""The stereo rig (app/stereo_rig.py): geometry, beliefs, measurements, reconstruction."""
+"""The stereo rig (app/world/stereo_rig.py): geometry, beliefs, measurements, reconstruction."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.camera import Intrinsics
-from app.stereo_rig import StereoRig
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.course.views.stereo import rig_views
+from app.estimation.stereo import triangulate_rig
+from app.world.stereo_rig import StereoRig
 
 AIM = (1.0, 0.0, 0.5)
 INTRINSICS = (Intrinsics(), Intrinsics(focal_m=0.006, principal_point_px=(328.0, 236.0)))
@@ -47,7 +49,7 @@ def test_exact_calibration_reconstructs_exactly_and_an_error_grows_the_error() -
     errors = []
     for deg in (0.0, 0.25, 0.5, 1.0):
         rig = _rig(rotation_error_deg=deg)
-        out = rig.triangulate(rig.measure(P))
+        out = triangulate_rig(rig, rig.measure(P))
         errors.append(np.linalg.norm(out.points_a - P, axis=1).mean())
     assert errors[0] < 1e-12
     assert np.all(np.diff(errors) > 0)
@@ -63,13 +65,13 @@ def test_points_out_of_view_are_nan_and_the_noise_stream_does_not_depend_on_them
     for a, b in zip(seen, partly, strict=True):
         assert np.all(np.isnan(b[2]))
         np.testing.assert_array_equal(np.delete(a, 2, axis=0), np.delete(b, 2, axis=0))
-    assert np.all(np.isnan(rig.triangulate(partly).points_a[2]))
+    assert np.all(np.isnan(triangulate_rig(rig, partly).points_a[2]))
 
 
 def test_views_give_a_frustum_per_camera_and_a_panel_per_image() -> None:
     rig = _rig()
     image = np.zeros((4, 4, 3), np.uint8)
-    frusta, panels = rig.views([image, None])
+    frusta, panels = rig_views(rig, [image, None])
     assert [f.name for f in frusta] == ["camera 1", "camera 2"]
     assert [p.name for p in panels] == ["camera 1 image"] and frusta[0].image_rgb is image
 

@@ -1,4 +1,5 @@
-"""Feature parameters from geometry and from images (app.feature_params, app.render_features).
+"""Feature parameters from geometry and from images (app.core.feature_params,
+app.imaging.render_features).
 
 Every formula is checked against numbers obtained another way: brute-force sums over a fine
 grid, a least-squares conic through projected points, OpenCV on synthetic point sets, and
@@ -11,10 +12,10 @@ import cv2
 import numpy as np
 import pytest
 
-from app import feature_params as fp
-from app import geometry as geo
-from app.camera import Intrinsics
-from app.render_features import FeatureRenderer, draw_overlay, edge_bound_px
+from app.core import feature_params as fp
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.imaging.render_features import FeatureRenderer, draw_overlay, edge_bound_px
 
 TARGET = fp.FeatureTarget()
 INTR = Intrinsics()

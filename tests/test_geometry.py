@@ -1,6 +1,6 @@
 """Poses, rotations and velocity screws (tutorial Section II-A and II-B, eqs 1-15).
 
-Every reference value here is written out independently of ``app.geometry`` (explicit
+Every reference value here is written out independently of ``app.core.geometry`` (explicit
 rotation matrices, the tutorial's formulas, finite differences, Euler integration).
 """
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app import geometry as geo
+from app.core import geometry as geo
 
 # --- independent helpers ---------------------------------------------------------------
 

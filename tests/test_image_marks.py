@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.image_marks import draw_image_line
+from app.imaging.marks import draw_image_line
 
 
 def test_a_line_is_drawn_across_the_whole_image_through_its_pixels() -> None:
@@ -26,7 +26,7 @@ def test_a_line_that_misses_the_image_or_is_undefined_draws_nothing() -> None:
 
 
 def test_a_message_is_boxed_wrapped_and_cut_to_its_lines() -> None:
-    from app.image_marks import draw_message
+    from app.imaging.marks import draw_message
 
     img = np.full((480, 640, 3), 200, np.uint8)
     draw_message(img, "short", color=(255, 80, 80))  # RGB

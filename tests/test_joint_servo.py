@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.architectures import direct_loop_matrix, direct_period_limit, direct_spectral_radius
-from app.joint_servo import (
+from app.robot.devices import PANDA_HOME_Q, load_panda_model
+from app.robot.joint_servo import (
     JointPlant,
     JointSim,
     damping_ratio,
@@ -20,7 +20,7 @@ from app.joint_servo import (
     sampled_equivalent,
     step_response,
 )
-from app.robot import PANDA_HOME_Q, load_panda_model
+from app.sim.architectures import direct_loop_matrix, direct_period_limit, direct_spectral_radius
 
 
 def one_joint(inertia=0.5, friction=0.3, limit=1e9, lower=-1e9, upper=1e9) -> JointPlant:

@@ -1,5 +1,5 @@
-"""The believed kinematic model (app/kinematic_error.py): each error does what it says, and the
-device moves the true arm by the believed arm's resolved rate."""
+"""The believed kinematic model (app/robot/kinematic_error.py): each error does what it says, and
+the device moves the true arm by the believed arm's resolved rate."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import pinocchio as pin
 import pytest
 from numpy.testing import assert_allclose
 
-from app.kinematic_error import ArmWithBelief, BelievedPanda, KinematicError, believed_model
-from app.robot import PANDA_HOME_Q, PandaArm
+from app.robot.devices import PANDA_HOME_Q, PandaArm
+from app.robot.kinematic_error import ArmWithBelief, BelievedPanda, KinematicError, believed_model
 
 
 def random_q(rng, arm: PandaArm) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
+from app.core import geometry as geo
 from lessons.s2a_transforms import LESSON, point_coordinates
 
 # What each step's "try this" asks, as parameter changes (in order).

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app import geometry as geo
-from app.camera import PERSPECTIVE, fit_affine
-from app.lesson import ParamError, get_lesson
+from app.core import geometry as geo
+from app.core.camera import PERSPECTIVE, fit_affine
+from app.course.lesson import ParamError, get_lesson
 from lessons import s2c_projection as s2c
 
 LESSON = get_lesson("2c-projection")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.lesson import ParamError, get_lesson
+from app.core import geometry as geo
+from app.course.lesson import ParamError, get_lesson
 from lessons import s2d_features as lesson_module
 
 LESSON = get_lesson("2d-features")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.camera import Intrinsics
-from app.lesson import ParamError, get_lesson
+from app.core.camera import Intrinsics
+from app.course.lesson import ParamError, get_lesson
 from lessons.s2e_configurations import HOLD_S, MOVE_S, arm_q, calibrations, tour_position
 
 LESSON = get_lesson("2e-configurations")

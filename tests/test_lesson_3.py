@@ -8,18 +8,17 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from app import geometry as geo
-from app.architectures import (
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.course.lesson import ParamError, get_lesson
+from app.robot.joint_servo import panda_joint_plant
+from app.sim.architectures import (
     ArchitectureRun,
     DynamicPanda,
     PointTask,
     RunSettings,
-    look_at,
     resolve_min_norm,
 )
-from app.camera import Camera, Intrinsics
-from app.joint_servo import panda_joint_plant
-from app.lesson import ParamError, get_lesson
 from lessons import s3_architectures as s3
 from tools import diagrams
 
@@ -57,7 +56,7 @@ def test_min_norm_resolution_realises_the_screw() -> None:
 
 
 def test_look_at_points_the_optical_axis() -> None:
-    T = look_at((1.0, -0.5, 1.0), (0.5, 0.0, 0.7))
+    T = geo.look_at((1.0, -0.5, 1.0), (0.5, 0.0, 0.7))
     R = T[:3, :3]
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-15)
     assert np.linalg.det(R) == pytest.approx(1.0)
@@ -84,7 +83,7 @@ def test_image_rate_estimate_is_the_camera_velocity() -> None:
 
 def test_ecl_sees_the_true_distance_and_eol_the_calibrated_one() -> None:
     arm = DynamicPanda()
-    T = look_at(s3.FIXED_CAMERA_EYE, s3.FIXED_CAMERA_LOOK_AT)
+    T = geo.look_at(s3.FIXED_CAMERA_EYE, s3.FIXED_CAMERA_LOOK_AT)
     wrong = geo.make_pose(geo.rotation_xyz(0.01, -0.02, 0.015), [0.01, 0.02, -0.005]) @ T
     cam = Camera(Intrinsics())
     ecl = PointTask(s3.S_WORLD, cam, T, wrong, "ECL").sense(arm)

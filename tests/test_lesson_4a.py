@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.lesson import ParamError, get_lesson
+from app.course.lesson import ParamError, get_lesson
 from lessons import s4a1_point_to_point as s4p
 from lessons import s4a2_point_to_line as s4l
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.lesson import ParamError, get_lesson
-from app.pbvs_run import STARTS
-from app.robot import T_EE_CAM_DEFAULT
+from app.core import geometry as geo
+from app.course.lesson import ParamError, get_lesson
+from app.course.runs.pbvs import STARTS
+from app.robot.devices import T_EE_CAM_DEFAULT
 
 LESSON = get_lesson("4b-pose-based")
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.calibration import pose_error
-from app.lesson import ParamError, get_lesson
+from app.core import geometry as geo
+from app.core.errors import pose_error
+from app.course.lesson import ParamError, get_lesson
 from lessons import s4c_estimation as lesson4c
 
 LESSON = get_lesson("4c-estimation")

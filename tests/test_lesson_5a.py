@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.features import jacobian_point_motion
-from app.jacobian_fields import column_fields, image_grid
-from app.lesson import ParamError, get_lesson
+from app.core.features import jacobian_point_motion
+from app.core.jacobian_fields import column_fields, image_grid
+from app.course.lesson import ParamError, get_lesson
 from lessons import s5a_image_jacobian as s5a
 
 LESSON = get_lesson("5a-image-jacobian")

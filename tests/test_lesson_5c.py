@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.lesson import ParamError, get_lesson
+from app.course.lesson import ParamError, get_lesson
 
 LESSON = get_lesson("5c-inverse-and-null-space")
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.camera import Intrinsics
-from app.lesson import ParamError, get_lesson
-from app.robot import T_EE_CAM_DEFAULT
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.course.lesson import ParamError, get_lesson
+from app.robot.devices import T_EE_CAM_DEFAULT
 
 LESSON = get_lesson("5d-resolved-rate")
 
@@ -134,7 +134,7 @@ def test_goal_jacobian_follows_a_live_depth_change() -> None:
 
 def test_the_camera_calibrated_in_2e_serves_as_the_estimated_camera() -> None:
     """IBVS reaches the goal with what 2e's calibrations recovered (errors of a few mm)."""
-    from app.ibvs_run import calibrated_camera
+    from app.course.runs.ibvs import calibrated_camera
 
     intrinsics, T_ee_cam = calibrated_camera(0.5)
     assert intrinsics != Intrinsics() and not np.allclose(T_ee_cam, T_EE_CAM_DEFAULT, atol=1e-4)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import stereo_ibvs as sv
+from app.control import stereo as sv
 from lessons.s5e2_stereo_line import (
     LESSON,
     TASKS,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.lesson import ParamError
+from app.core import geometry as geo
+from app.course.lesson import ParamError
 from lessons.s5e1_stereo_point import (
     LESSON,
     START,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.lesson import get_lesson
+from app.core import geometry as geo
+from app.course.lesson import get_lesson
 
 LESSON = get_lesson("5f-ibvs-vs-pbvs")
 

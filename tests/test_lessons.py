@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from app.lesson import Lesson, all_lessons
+from app.course.lesson import Lesson, all_lessons
 
 CHECKS = [
     pytest.param(lesson, check, id=f"{lesson.id}/{check.name}")
@@ -33,7 +33,7 @@ def test_every_lesson_is_complete() -> None:
 
 
 def test_a_declaration_missing_what_its_input_needs_is_refused() -> None:
-    from app.lesson import Param
+    from app.course.lesson import Param
 
     with pytest.raises(ValueError, match="low, high and step"):
         Param("gain", "float", 1.0, "no range, no step")

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from app import geometry as geo
-from app.lesson import get_lesson
-from app.loop import LatencyLine
-from app.scene import square_target
-from app.trace import ARRAYS, Trace, load
+from app.core import geometry as geo
+from app.course.lesson import get_lesson
+from app.sim.servo_loop import LatencyLine
+from app.sim.trace import ARRAYS, Trace, load
+from app.world.scene import square_target
 
 
 @pytest.fixture(scope="module")
@@ -271,8 +271,8 @@ def test_metrics_of_a_converged_ideal_run(lesson):
 
 def test_csv_columns_that_only_share_a_prefix_do_not_join_a_field(tmp_path) -> None:
     """A lesson may add columns (e.g. T_cam_target_estimated_00): loading ignores them."""
-    from app.lesson import get_lesson
-    from app.trace import load
+    from app.course.lesson import get_lesson
+    from app.sim.trace import load
 
     trace = get_lesson("5d-resolved-rate").run(robot="ideal", max_steps=5)
     text = trace.to_csv().replace("\nt,", "\nT_cam_target_estimated_00,t,", 1)

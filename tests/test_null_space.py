@@ -1,14 +1,12 @@
-"""app.null_space: the null-space vectors (53), the pseudo-inverses (50), (52) and (49)."""
+"""app.control.null_space: the null-space vectors (53), the pseudo-inverses (50), (52) and (49)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from app import geometry as geo
 from app.control.ibvs import ServoFault
-from app.features import jacobian_camera_motion, jacobian_point_motion
-from app.null_space import (
+from app.control.null_space import (
     condition_number,
     general_solution,
     null_space_vectors,
@@ -16,6 +14,8 @@ from app.null_space import (
     pseudo_inverse,
     singular_values,
 )
+from app.core import geometry as geo
+from app.core.features import jacobian_camera_motion, jacobian_point_motion
 
 FOCAL = 0.008  # [m]
 

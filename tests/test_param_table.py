@@ -1,12 +1,13 @@
-"""A run's parameter table (app/lesson.py: resolve_params, borrow_param), resolved and borrowed
-from as a lesson's is."""
+"""A run's parameter table (app/course/lesson.py: resolve_params, borrow_param), resolved and
+borrowed from as a lesson's is."""
 
 from __future__ import annotations
 
 import pytest
 
-from app import ibvs_run, pbvs_run
-from app.lesson import ParamError, borrow_param, find_param, get_lesson, resolve_params
+from app.course.lesson import ParamError, borrow_param, find_param, get_lesson, resolve_params
+from app.course.runs import ibvs as ibvs_run
+from app.course.runs import pbvs as pbvs_run
 
 
 def test_resolve_is_the_lessons_resolve() -> None:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.camera import Camera, Intrinsics
 from app.control import pbvs_pose
-from app.loop import LoopSettings
-from app.pose_loop import (
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.robot.devices import IdealDevice
+from app.sim.pose_loop import (
     ECL,
     PoseScene,
     PoseServoLoop,
@@ -19,9 +19,9 @@ from app.pose_loop import (
     estimate_square_pose,
     straight_hold_screw,
 )
-from app.robot import IdealDevice
-from app.scene import square_target
-from app.trace import load
+from app.sim.servo_loop import LoopSettings
+from app.sim.trace import load
+from app.world.scene import square_target
 
 RNG = np.random.default_rng(4)
 

@@ -6,8 +6,8 @@ import contextlib
 
 import numpy as np
 
+from app.course.view import Plot
 from app.ui.plots import LivePlots
-from app.view import Plot
 
 
 class FakeChart:

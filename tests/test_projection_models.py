@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.camera import (
+from app.core.camera import (
     PERSPECTIVE,
     AffineProjection,
     Camera,

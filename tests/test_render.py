@@ -5,10 +5,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Camera, Intrinsics
-from app.render import WARNING, Overlay, TargetRenderer
-from app.scene import square_target
+from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
+from app.imaging.render import WARNING, Overlay, TargetRenderer
+from app.world.scene import square_target
 
 
 def _dark_blob_centroids(image: np.ndarray) -> np.ndarray:
@@ -78,7 +78,7 @@ def test_a_feature_outside_the_image_gets_an_arrow_at_the_border_toward_it() -> 
 
 
 def test_the_stop_message_sits_on_a_dark_box_and_is_legible_at_the_panel_size() -> None:
-    from app.image_marks import MESSAGE_LINES, WARNING_ON_BOX
+    from app.imaging.marks import MESSAGE_LINES, WARNING_ON_BOX
 
     renderer = TargetRenderer(Intrinsics(), square_target(0.2))
     T = geo.pose_from_xyz_deg([0.0, 0.0, 0.75, 0, 0, 0])

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app import geometry as geo
-from app.robot import (
+from app.core import geometry as geo
+from app.robot.devices import (
     T_EE_CAM_DEFAULT,
     ActReport,
     IdealDevice,

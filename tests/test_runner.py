@@ -12,8 +12,8 @@ import time
 import numpy as np
 import pytest
 
-from app.lesson import ParamError, get_lesson
-from app.runner import LessonRunner, Snapshot
+from app.course.lesson import ParamError, get_lesson
+from app.course.runner import LessonRunner, Snapshot
 
 LESSON = get_lesson("5d-resolved-rate")
 IDEAL = {"robot": "ideal"}  # fast and exact: the runner's logic is under test, not the arm

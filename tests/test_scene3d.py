@@ -6,8 +6,8 @@ from unittest.mock import MagicMock
 
 import numpy as np
 
+from app.course.view import CameraView, TexturedPlane, View
 from app.ui.scene3d import SceneView
-from app.view import CameraView, TexturedPlane, View
 
 
 def _view(texture: np.ndarray, fov: float = 0.5) -> View:

@@ -15,7 +15,7 @@ import pytest
 import viser
 from websockets.sync.client import connect
 
-from app.lesson import get_lesson
+from app.course.lesson import get_lesson
 from app.ui.server import Course
 from app.ui.text import escape
 
@@ -233,9 +233,9 @@ def _toggle_lesson():
     """A minimal scene lesson whose bool parameter adds and removes a panel, a plot, a frame."""
     import numpy as np
 
-    from app.lesson import Check, CheckResult, Equation, Lesson, Param, Step
-    from app.scene_loop import SceneLoop
-    from app.view import Frame, ImagePanel, Plot, View
+    from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+    from app.course.scene_loop import SceneLoop
+    from app.course.view import Frame, ImagePanel, Plot, View
 
     def draw(loop):
         extra = loop.params["extra"]

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import time
 
-from app.lesson import get_lesson
-from app.sweep import Sweep, run_sweep
+from app.course.lesson import get_lesson
+from app.sim.sweep import Sweep, run_sweep
 
 
 def converge_with_focal_error(focal_error: float) -> dict:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import geometry as geo
-from app.lesson import all_lessons
+from app.core import geometry as geo
+from app.course.lesson import all_lessons
 from app.ui.convert import wxyz_position
 from app.ui.text import equation_markdown, escape
 

@@ -1,10 +1,10 @@
-"""app/view.py's readout helpers."""
+"""app/course/view.py's readout helpers."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from app.view import SCREW_COLUMNS, markdown_matrix
+from app.course.view import SCREW_COLUMNS, markdown_matrix
 
 
 def test_a_matrix_table_has_its_column_names_and_signed_numbers() -> None:

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from app.lesson import Param, get_lesson
+from app.course.lesson import Param, get_lesson
 from app.ui.widgets import is_text_input, read_input, to_widget_value
 
 LESSON = get_lesson("5d-resolved-rate")

@@ -4,7 +4,7 @@ Sanderson and Weiss's taxonomy: the vision system either gives set-points to the
 joint controllers (dynamic look-and-move, Figs. 3 and 4) or computes the joint inputs itself
 (direct visual servo, Figs. 5 and 6); the error is either a pose (position-based, Figs. 3 and
 5) or image features (image-based, Figs. 4 and 6). ``fig4_joint_loop.png`` is the inner joint
-loop of Figs. 3-4 alone, as :mod:`app.joint_servo` simulates it.
+loop of Figs. 3-4 alone, as :mod:`app.robot.joint_servo` simulates it.
 
 Run ``python -m tools.diagrams`` (or ``python tools/diagrams.py``) to redraw them; the
 images are committed so that the course does not need to draw them at start.

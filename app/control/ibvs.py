@@ -1,7 +1,7 @@
 """Image-based resolved-rate control (tutorial Section V-C and V-D, eqs 49-55).
 
 The law (55), ``u = K J^+ e(f)`` with ``e(f) = f_d - f``, for an eye-in-hand camera: ``J`` is
-the camera-motion Jacobian (:func:`app.features.jacobian_camera_motion`), so ``u`` is the
+the camera-motion Jacobian (:func:`app.core.features.jacobian_camera_motion`), so ``u`` is the
 camera's own screw ``[T; Omega]`` in the camera frame. With ``f_dot = J u`` the error then
 obeys ``e_dot = -K e``: each image point heads straight for its goal.
 
@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.camera import Intrinsics
-from app.features import StackedJacobian
+from app.core.camera import Intrinsics
+from app.core.features import StackedJacobian
 
 __all__ = [
     "DEPTH_CHOICES",

@@ -4,7 +4,7 @@ A positioning task is a kinematic error function ``E`` of the end-effector pose,
 where ``E = 0`` (Definition 4.1); a regulator turns the *estimated* error into a velocity
 command that drives it to zero (eqs 20-31).
 
-Conventions (app/geometry.py): ``T_a_b`` maps b-coordinates to a-coordinates; points are
+Conventions (app/core/geometry.py): ``T_a_b`` maps b-coordinates to a-coordinates; points are
 3-vectors [m]. A velocity screw is ``[T; Omega]`` [m/s, rad/s]:
 
 * a screw **in base coordinates** acts about the base origin: a point P of the end-effector
@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app import geometry as geo
+from app.core import geometry as geo
 
 __all__ = [
     "A_plus",

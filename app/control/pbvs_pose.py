@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app import geometry as geo
+from app.core import geometry as geo
 
 __all__ = [
     "AngleAxisError",

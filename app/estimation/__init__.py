@@ -12,5 +12,5 @@ One module per estimator, each written from its equations and tested against gro
 * :mod:`.absolute_orientation`: object pose from reconstructed points by the SVD (IV-C-2b);
 * :mod:`.jitter_lag`: how much an estimate jitters and how late it is.
 
-Poses are ``T_a_b`` (app/geometry.py); points in metres; pixels as in app/camera.py.
+Poses are ``T_a_b`` (app/core/geometry.py); points in metres; pixels as in app/core/camera.py.
 """

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app import geometry as geo
+from app.core import geometry as geo
 
 __all__ = ["AbsoluteOrientation", "absolute_orientation"]
 

@@ -37,9 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Intrinsics
-from app.features import jacobian_point_motion
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.core.features import jacobian_point_motion
 
 __all__ = ["EkfSettings", "PoseEkf", "left_jacobian_so3"]
 

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.camera import Intrinsics
-from app.feature_params import Ellipse
+from app.core.camera import Intrinsics
+from app.core.feature_params import Ellipse
 
 __all__ = ["CirclePose", "circle_poses", "cone_of_ellipse"]
 
@@ -79,7 +79,7 @@ def circle_poses(
 ) -> tuple[CirclePose, ...]:
     """The two circles of radius ``radius_m`` whose image is ``ellipse`` (pixels).
 
-    ``ellipse`` is an :class:`~app.feature_params.Ellipse` or its 3x3 conic; ``intrinsics``
+    ``ellipse`` is an :class:`~app.core.feature_params.Ellipse` or its 3x3 conic; ``intrinsics``
     the camera believed to have made the image. Returns the two solutions (see the module),
     or ``()`` if the conic is not the image of a circle in front of the camera.
     """

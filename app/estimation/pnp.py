@@ -30,9 +30,9 @@ from itertools import combinations
 import cv2
 import numpy as np
 
-from app import geometry as geo
-from app.camera import Intrinsics
-from app.features import jacobian_point_motion
+from app.core import geometry as geo
+from app.core.camera import Intrinsics
+from app.core.features import jacobian_point_motion
 
 __all__ = [
     "Refinement",
@@ -219,7 +219,7 @@ def refine_pose(
 
     The pose moves by ``T <- exp(delta) T`` with ``delta = [dT; dOmega]`` a screw in the
     camera frame: to first order the points move by ``dT + dOmega x X``, so the Jacobian of
-    their image is eq (47) (:func:`~app.features.jacobian_point_motion`), here in pixels.
+    their image is eq (47) (:func:`~app.core.features.jacobian_point_motion`), here in pixels.
     Each step solves ``(J^T J + mu diag(J^T J)) delta = J^T r``; ``mu`` shrinks after a step
     that lowers the error and grows after one that does not. It stops when a step changes
     the squared error by less than ``tolerance`` (relative) or after ``max_iterations``.

@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app import geometry as geo
+from app.core import geometry as geo
 
-__all__ = ["Triangulation", "point_equations", "triangulate"]
+__all__ = ["Triangulation", "point_equations", "triangulate", "triangulate_rig"]
 
 
 def point_equations(
@@ -91,3 +91,14 @@ def triangulate(
     P[~enough] = np.nan
     residual[~enough] = np.nan
     return Triangulation(P, residual, condition)
+
+
+def triangulate_rig(rig, px: Sequence[np.ndarray]) -> Triangulation:
+    """World points from every camera's measured pixels of a
+    :class:`~app.world.stereo_rig.StereoRig`, by eq (36) stacked, through the *believed*
+    cameras (their calibration errors go into the result)."""
+    return triangulate(
+        [cam.believed_uv(p) for cam, p in zip(rig.cameras, px, strict=True)],
+        [cam.intrinsics_believed.focal_m for cam in rig.cameras],
+        [cam.T_world_cam_believed for cam in rig.cameras],
+    )

@@ -2,7 +2,7 @@
 
 The Panda's meshes come as 59 textured sub-meshes; merged per link they are 11 meshes (11 pose
 updates per frame instead of one per URDF joint frame and mesh). Poses come from the same
-reduced pinocchio model that drives the arm (``app.robot``): what is drawn is what is
+reduced pinocchio model that drives the arm (``app.robot.devices``): what is drawn is what is
 simulated.
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 import trimesh
 
-from app.robot import PANDA_FINGERS, load_panda_model
+from app.robot.devices import PANDA_FINGERS, load_panda_model
 from app.ui.convert import wxyz_position
 
 __all__ = ["ArmVisual", "ArmView", "panda_visual"]

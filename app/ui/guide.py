@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from app.lesson import Lesson
+from app.course.lesson import Lesson
 from app.ui.text import escape
 
 __all__ = ["GuidePanel", "step_markdown"]

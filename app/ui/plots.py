@@ -1,4 +1,4 @@
-"""Live uPlot charts of a view's :class:`~app.view.Plot` s, made the first time each appears.
+"""Live uPlot charts of a view's :class:`~app.course.view.Plot` s, made the first time each appears.
 
 A plot keeps its chart while its name, series labels and scales stay the same; otherwise the
 chart is made again. Log-scale plots show e(t) = e(0) exp(-K t) as a straight line of slope -K.
@@ -6,7 +6,7 @@ chart is made again. Log-scale plots show e(t) = e(0) exp(-K t) as a straight li
 
 from __future__ import annotations
 
-from app.view import Plot
+from app.course.view import Plot
 
 __all__ = ["LivePlots"]
 

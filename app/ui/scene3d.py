@@ -1,4 +1,4 @@
-"""The 3D scene of one browser tab: draws any :class:`~app.view.View` (no lesson code here).
+"""The 3D scene of one browser tab: draws any :class:`~app.course.view.View` (no lesson code here).
 
 Each view item has a name; an item seen again is updated in place, one that disappears is
 removed. Poses move at every view; images on frustums, point sets, arrows and paths, which
@@ -13,9 +13,9 @@ import zlib
 
 import numpy as np
 
+from app.course.view import ArrowSet, CameraView, Frame, PointSet, Polyline, TexturedPlane, View
 from app.ui.arm3d import ArmView, ArmVisual
 from app.ui.convert import wxyz_position
-from app.view import ArrowSet, CameraView, Frame, PointSet, Polyline, TexturedPlane, View
 
 __all__ = ["VIEWPOINT", "SceneView"]
 

@@ -12,7 +12,7 @@ import warnings
 
 import viser
 
-from app.lesson import Lesson, all_lessons
+from app.course.lesson import Lesson, all_lessons
 from app.ui.scene3d import VIEWPOINT
 from app.ui.session import Session
 

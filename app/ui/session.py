@@ -2,7 +2,7 @@
 
 The panel, top to bottom: lesson picker and summary, the camera image, the status line, run
 controls and speed, then tabs (Guide, Parameters, Plots, Equations) and the trace download.
-GUI callbacks only hand values to the :class:`~app.runner.LessonRunner`; the runner's thread
+GUI callbacks only hand values to the :class:`~app.course.runner.LessonRunner`; the runner's thread
 calls :meth:`Session.show` with snapshots, at most 30 times a second.
 """
 
@@ -14,8 +14,8 @@ import threading
 import time
 from typing import Any
 
-from app.lesson import Lesson, Param, ParamError
-from app.runner import SPEEDS, LessonRunner, Snapshot
+from app.course.lesson import Lesson, Param, ParamError
+from app.course.runner import SPEEDS, LessonRunner, Snapshot
 from app.ui.arm3d import panda_visual
 from app.ui.guide import GuidePanel
 from app.ui.plots import LivePlots

@@ -11,7 +11,7 @@ import html
 
 import latex2mathml.converter
 
-from app.lesson import Equation
+from app.course.lesson import Equation
 
 __all__ = ["equation_markdown", "escape", "latex_to_mathml"]
 

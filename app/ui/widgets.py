@@ -1,4 +1,4 @@
-"""GUI inputs generated from a lesson's :class:`~app.lesson.Param` declarations, and what a
+"""GUI inputs generated from a lesson's :class:`~app.course.lesson.Param` declarations, and what a
 value typed into them means for the loop.
 
 float / int: a slider with the unit in its label (a text field when the range has too many
@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from app import geometry as geo
-from app.lesson import Param
+from app.core import geometry as geo
+from app.course.lesson import Param
 
 __all__ = [
     "Reading",
@@ -79,6 +79,8 @@ def to_widget_value(param: Param, value: Any) -> Any:
         return float(value)
     if param.kind == "bool":
         return bool(value)
+    if param.kind == "choice":
+        return param.choice_label(value)  # a dropdown shows (and sends) labels
     return value
 
 
@@ -163,6 +165,8 @@ def read_input(param: Param, raw: Any, current: Any) -> Reading:
             why = f"is {n} numbers, a pose is 6" if n != 6 else "is not 6 numbers"
             return Reading(None, f"{param.name}: {_quote(text)} {why}; {kept}")
         return Reading(text)
+    if param.kind == "choice":
+        return Reading(param.choice_from_label(str(raw)))
     return Reading(param.validate(raw))
 
 
@@ -179,7 +183,8 @@ def add_param_input(gui, param: Param, value: Any, on_change: Callable[[Param, A
         if param.kind == "int":
             handle.precision = 1  # the box takes "2.5", which read_input rounds aloud
     elif param.kind == "choice":
-        handle = gui.add_dropdown(label, options=param.choices, initial_value=initial, hint=hint)
+        options = [param.choice_label(v) for v in param.choice_values]
+        handle = gui.add_dropdown(label, options=options, initial_value=initial, hint=hint)
     elif param.kind == "bool":
         handle = gui.add_checkbox(label, initial_value=initial, hint=hint)
     else:

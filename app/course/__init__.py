@@ -1,0 +1,1 @@
+"""What a lesson is, the registry, the runner, views as data, shared runs."""

@@ -1,0 +1,182 @@
+"""The view of an eye-in-hand point servo loop (:class:`~app.sim.servo_loop.ServoLoop`).
+
+3D: the arm, the hand and camera frames, the camera frustum with its image, the goal camera as
+a green ghost, the textured target and its points, the camera's trail. Panel: the camera image
+with current features (dots), desired ones (rings), their trails and the error vectors; plots
+of the error norm (log scale), the velocity screw and the depths.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.course.view import (
+    CameraView,
+    Frame,
+    ImagePanel,
+    Plot,
+    PointSet,
+    Polyline,
+    TexturedPlane,
+    View,
+)
+from app.imaging.render import Overlay, TargetRenderer
+
+__all__ = ["ServoView"]
+
+TRAIL_SAMPLES = 200  # image-plane trails show this many past samples
+CAMERA_COLOR = (255, 140, 40)  # orange, as the current features in the image
+GOAL_COLOR = (60, 190, 60)  # green, as the desired features
+VELOCITY_LABELS = ("Tx [m/s]", "Ty [m/s]", "Tz [m/s]", "Ωx [rad/s]", "Ωy [rad/s]", "Ωz [rad/s]")
+
+
+class ServoView:
+    """Makes :class:`~app.course.view.View` s of a loop: ``ServoView()(loop)``, as a loop's
+    ``draw`` (it keeps the renderer of the last loop it drew)."""
+
+    def __init__(self):
+        self.loop = None
+
+    def __call__(self, loop) -> View:
+        if loop is not self.loop:
+            self.loop = loop
+            scene = loop.scene
+            self.renderer = TargetRenderer(scene.camera.intrinsics, scene.points_target)
+            self.texture_rgb = np.ascontiguousarray(self.renderer.texture[:, :, ::-1])
+        return self.view()
+
+    def view(self) -> View:
+        loop = self.loop
+        scene = loop.scene
+        device = scene.device
+        rec = loop.recorder
+        intrinsics = scene.camera.intrinsics
+        T_world_cam = device.T_world_cam()
+        image = self.image()
+        cameras = [
+            CameraView("camera", T_world_cam, intrinsics.fov_y_rad, intrinsics.aspect,
+                       CAMERA_COLOR, image)
+        ]  # fmt: skip
+        goal = scene.T_world_cam_goal()
+        if goal is not None:
+            cameras.append(
+                CameraView("goal camera", goal, intrinsics.fov_y_rad, intrinsics.aspect,
+                           GOAL_COLOR)
+            )  # fmt: skip
+        n = scene.points_target.shape[0]
+        t = rec.latest("t").reshape(-1)
+        error = rec.latest("error_norm").reshape(-1)
+        velocity = rec.latest("velocity_cam").reshape(-1, 6)
+        depth = rec.latest("depth").reshape(-1, n)
+        positive_error = np.where(error > 0, error, np.nan)
+        return View(
+            frames=[
+                Frame("world", np.eye(4), 0.2),
+                Frame("hand", device.T_world_ee()),
+                Frame("camera frame", T_world_cam),
+                Frame("target", scene.T_world_target),
+            ],
+            cameras=cameras,
+            points=[PointSet("target points", self._points_world())],
+            lines=[Polyline("camera path", self._camera_path(), CAMERA_COLOR)],
+            planes=[
+                TexturedPlane(
+                    "target plane",
+                    scene.T_world_target,
+                    self.texture_rgb,
+                    self.renderer.plane_side_m,
+                )
+            ],  # fmt: skip
+            arm_q=np.array(device.q, dtype=float) if device.q.size else None,
+            images=[ImagePanel("camera image", image)],
+            plots=[
+                Plot(
+                    "feature error ‖f_d − f‖ [px] (log scale)",
+                    t,
+                    (("‖f_d − f‖ [px]", positive_error),),
+                    log_y=True,
+                ),
+                Plot(
+                    "camera velocity screw u = [T; Ω]",
+                    t,
+                    tuple(zip(VELOCITY_LABELS, velocity.T, strict=True)),
+                ),
+                Plot(
+                    "depth of each point [m]",
+                    t,
+                    tuple((f"z{i + 1} [m]", depth[:, i]) for i in range(n)),
+                ),
+            ],  # fmt: skip
+            metric=self.metric(),
+        )
+
+    def error_now(self) -> float:
+        """||f_d - f|| [px]: of the latest sample, or before the first at the current pose
+        (NaN when a point is behind the camera there: it has no image)."""
+        errors = self.loop.recorder.rows["error_norm"]
+        if errors:
+            return float(errors[-1])
+        proj = self.loop.scene.observe().projection
+        if proj.behind.any():
+            return float("nan")
+        error = self.loop.controller.desired_px - proj.px
+        return float(np.sqrt(np.sum(error * error)))
+
+    def metric(self) -> str:
+        """The status line's number: ||e|| and the tolerance, or why there is none yet."""
+        error = self.error_now()
+        if not np.isfinite(error):
+            behind = np.flatnonzero(self.loop.scene.observe().projection.behind)
+            if not self.loop.recorder.rows["error_norm"] and behind.size:
+                return f"‖e‖ undefined: point {int(behind[0])} is behind the camera"
+            return "‖e‖ undefined"
+        return f"‖e‖ = {error:.2f} px (tolerance {self.loop.tolerance_px:.3g} px)"
+
+    def _points_world(self) -> np.ndarray:
+        scene = self.loop.scene
+        T = scene.T_world_target
+        return scene.points_target @ T[:3, :3].T + T[:3, 3]
+
+    def _camera_path(self) -> np.ndarray:
+        loop = self.loop
+        scene = loop.scene
+        T_cam_targets = loop.recorder.latest("T_cam_target").reshape(-1, 4, 4)
+        now = scene.device.T_world_cam()[:3, 3][None]
+        if not len(T_cam_targets):
+            return now
+        T_world_cams = scene.T_world_target @ _inverse_all(T_cam_targets)
+        return np.concatenate([T_world_cams[:, :3, 3], now])
+
+    def image(self) -> np.ndarray:
+        """The camera image with overlays, RGB.
+
+        While the run goes on it is the image of the latest sample with the features the
+        controller measured in it; before the first sample, or after a failure, it is the
+        image at the camera's current pose with the true projections (so a feature that left
+        the image, or a point behind the camera, is shown where it went).
+        """
+        loop = self.loop
+        rec = loop.recorder
+        desired = loop.controller.desired_px
+        n = desired.shape[0]
+        failed = loop.stopped and not loop.converged
+        if len(rec) and not failed:
+            T_cam_target = rec.rows["T_cam_target"][-1]
+            features = np.asarray(rec.rows["features_px"][-1]).reshape(n, 2)
+        else:
+            obs = loop.scene.observe()
+            T_cam_target, features = obs.T_cam_target, obs.projection.px
+        trails = rec.latest("features_px", TRAIL_SAMPLES).reshape(-1, n, 2)
+        message = loop.stop_reason if failed else ""
+        overlay = Overlay(features, desired, trails, message)
+        return self.renderer.render(T_cam_target, overlay)[:, :, ::-1]
+
+
+def _inverse_all(T: np.ndarray) -> np.ndarray:
+    """Inverses of a stack of rigid poses (M,4,4)."""
+    R_t = np.transpose(T[:, :3, :3], (0, 2, 1))
+    out = np.zeros_like(T)
+    out[:, :3, :3] = R_t
+    out[:, :3, 3] = -np.einsum("mij,mj->mi", R_t, T[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out

@@ -1,0 +1,1 @@
+"""Synthetic camera images (OpenCV): targets, chessboards, feature targets, marks."""

@@ -1,0 +1,1 @@
+"""The true world: scenes, camera configurations and rigs, targets."""
