@@ -193,11 +193,15 @@ def _run(args) -> int:
     params = _parse_settings(lesson, args.settings)
     out = _check_out(args.out)
     try:
-        loop = lesson.build(params)
+        loop = lesson.start(params)
     except ParamError as err:
         raise UsageError(str(err)) from None
-    trace = _run_with_progress(loop) if hasattr(loop, "progress") else loop.run()
-    metrics = trace.metrics()
+    if hasattr(loop, "progress"):
+        _run_with_progress(loop)
+    else:
+        loop.run()
+    trace = loop.trace()  # every lesson's record is one Trace (.npz or .csv)
+    metrics = loop.metrics()
     if out is not None:
         try:
             trace.save(out)

@@ -23,7 +23,8 @@ from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
 from app.imaging.render import Overlay, TargetRenderer
 from app.robot.devices import IdealDevice, PandaArm, panda_home_T_world_ee
-from app.sim.servo_loop import LoopSettings, ServoLoop
+from app.sim.pipeline import LoopSettings
+from app.sim.servo_loop import ServoLoop
 from app.world.scene import EyeInHandScene, square_target
 
 START = geo.pose_from_xyz_deg([0.15, -0.1, 1.0, 10, -10, 50])

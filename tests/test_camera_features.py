@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.control.ibvs import ServoFault, pseudo_inverse_solve
+from app.control.ibvs import pseudo_inverse_solve
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
+from app.core.fault import ServoFault
 from app.core.features import jacobian_camera_motion, jacobian_point_motion, stack, unstack
 
 LAM = 0.008  # the default focal length [m]

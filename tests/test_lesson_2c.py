@@ -113,7 +113,7 @@ def test_a_box_reaching_the_camera_is_shown_not_raised() -> None:
     assert red.any(), "the warning is written on the images"
     for plot in view.plots:  # the depth sweep keeps only the settings in front of the camera
         assert all(np.isfinite(values).all() for _, values in plot.series)
-    assert "2c-projection" in LESSON.id and loop.csv().count("\n") == 2
+    assert "2c-projection" in LESSON.id and len(loop.trace()) == 1
 
 
 def test_bad_values_are_refused_with_the_range() -> None:

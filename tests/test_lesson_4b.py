@@ -120,4 +120,4 @@ def test_the_csv_of_a_run_without_samples_can_be_downloaded() -> None:
     """The browser's Download before the first step (it used to fail on empty extra columns)."""
     loop = LESSON.build(LESSON.defaults())
     header = [line for line in loop.csv().splitlines() if not line.startswith("#")][0]
-    assert header.startswith("t,") and "T_world_ee_15" in header and "velocity_ee_5" in header
+    assert header.startswith("t,") and "T_world_ee_33" in header and "velocity_ee_wz" in header

@@ -151,6 +151,7 @@ def test_bad_values_are_refused_with_a_message() -> None:
 
 def test_the_record_has_every_estimator() -> None:
     loop, _ = _run(3)
-    header = loop.csv().splitlines()[0].split(",")
+    header = [line for line in loop.csv().splitlines() if not line.startswith("#")][0]
+    header = header.split(",")
     for key in lesson4c.KEYS.values():
         assert f"{key}_mm" in header and f"{key}_deg" in header

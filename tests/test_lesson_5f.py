@@ -7,6 +7,7 @@ import pytest
 
 from app.core import geometry as geo
 from app.course.lesson import get_lesson
+from app.sim.trace import load
 
 LESSON = get_lesson("5f-ibvs-vs-pbvs")
 
@@ -83,16 +84,20 @@ def test_a_start_out_of_view_is_shown_not_raised() -> None:
 
 
 def test_csv_and_headless_record(tmp_path) -> None:
+    """Both runs are one trace (each column under its label), that loads back as it was."""
     pair = _pair()
-    assert pair.csv() == "# IBVS\n# PBVS\n"  # before the first sample
+    assert len(pair.trace()) == 0 and "IBVS/T_cam_target_00" in pair.csv()
     pair.step()
-    csv = pair.csv()
-    assert csv.startswith("# IBVS\n") and "\n# PBVS\n" in csv and len(csv.splitlines()) > 6
+    assert len(pair.trace()) == 1
     trace = _pair(max_steps=5).run()
+    assert trace.kind == "pair"
     assert trace.metrics()["IBVS steps"] == trace.metrics()["PBVS steps"] == 5
-    assert trace.save(tmp_path / "run.csv").read_text().count("\n# PBVS\n") == 1
+    for suffix in (".csv", ".npz"):
+        back = load(trace.save(tmp_path / f"run{suffix}"))
+        assert back.metrics() == trace.metrics()
+        assert back.part("PBVS").kind == "pbvs" and len(back.part("IBVS")) == 5
     with np.load(trace.save(tmp_path / "run.npz")) as npz:
-        assert npz["IBVS/t"].shape == npz["PBVS/t"].shape == (5,)
+        assert npz["IBVS/T_cam_target"].shape == npz["PBVS/T_cam_target"].shape == (5, 4, 4)
     with pytest.raises(ValueError, match="npz or .csv"):
         trace.save(tmp_path / "run.txt")
 

@@ -8,8 +8,8 @@ from numpy.testing import assert_array_equal
 
 from app.core import geometry as geo
 from app.course.lesson import get_lesson
-from app.sim.servo_loop import LatencyLine
-from app.sim.trace import ARRAYS, Trace, load
+from app.sim.latency import LatencyLine
+from app.sim.trace import SERVO_COLUMNS, Trace, load
 from app.world.scene import square_target
 
 
@@ -31,7 +31,9 @@ def run(lesson, **values) -> tuple:
 
 
 def assert_traces_equal(a: Trace, b: Trace) -> None:
-    for name in ARRAYS:
+    assert list(a.columns) == list(b.columns) and a.kind == b.kind
+    assert_array_equal(a.t, b.t)
+    for name in a.columns:
         x, y = getattr(a, name), getattr(b, name)
         assert x.shape == y.shape, name
         assert x.dtype == y.dtype, name
@@ -175,7 +177,7 @@ def test_same_parameters_and_seed_give_identical_traces(lesson):
     # the seed only drives the noise: without noise, two seeds give the same run
     d = run(lesson, seed=11, max_steps=40)[1]
     e = run(lesson, seed=12, max_steps=40)[1]
-    for name in ARRAYS:
+    for name in SERVO_COLUMNS:
         assert_array_equal(getattr(d, name), getattr(e, name), err_msg=name)
 
 
@@ -211,9 +213,10 @@ def test_trace_csv_is_readable_text(traces, tmp_path):
     text = traces["panda"].to_csv()
     lines = text.splitlines()
     assert lines[0].startswith("# stop_reason: ") and lines[1].startswith("# meta: ")
-    header = lines[2].split(",")
+    assert lines[2] == '# kind: "ibvs"' and lines[3].startswith("# columns: ")
+    header = lines[4].split(",")
     assert header[0] == "t" and "velocity_cam_wz" in header and "q_6" in header
-    assert len(lines) == 3 + len(traces["panda"])
+    assert len(lines) == 5 + len(traces["panda"])
 
 
 @pytest.mark.parametrize("name", ["run.txt", "run", "run.npz.bak"])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.control.ibvs import ServoFault
 from app.control.null_space import (
     condition_number,
     general_solution,
@@ -15,6 +14,7 @@ from app.control.null_space import (
     singular_values,
 )
 from app.core import geometry as geo
+from app.core.fault import ServoFault
 from app.core.features import jacobian_camera_motion, jacobian_point_motion
 
 FOCAL = 0.008  # [m]

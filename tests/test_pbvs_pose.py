@@ -9,17 +9,16 @@ from app.control import pbvs_pose
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
 from app.robot.devices import IdealDevice
+from app.sim.pipeline import LoopSettings
 from app.sim.pose_loop import (
     ECL,
     PoseScene,
     PoseServoLoop,
     PoseSettings,
-    PoseTrace,
     chord_deviation,
     estimate_square_pose,
     straight_hold_screw,
 )
-from app.sim.servo_loop import LoopSettings
 from app.sim.trace import load
 from app.world.scene import square_target
 
@@ -230,13 +229,16 @@ def _loop(start: str, delay: float = 0.0, fixed: bool = False, setup: str = "eye
 def test_loop_converges_and_its_trace_round_trips(tmp_path) -> None:
     loop = _loop("0.1,-0.05,0.9,10,-5,30")
     trace = loop.run()
-    assert isinstance(trace, PoseTrace) and trace.stop_reason == "converged"
+    assert trace.kind == "pbvs" and trace.stop_reason == "converged"
     m = trace.metrics()
     assert m["final_position_error_mm"] < 0.5 and m["ee_path_deviation_mm"] < 1e-2
     for suffix in (".npz", ".csv"):
         back = load(trace.save(tmp_path / f"run{suffix}"))
-        np.testing.assert_allclose(back.T_cam_target, trace.T_cam_target)
-    assert "error_true_5" in trace.to_csv().splitlines()[2]
+        assert back.kind == "pbvs" and list(back.columns) == list(trace.columns)
+        for name, column in trace.columns.items():  # the extra columns come back too
+            np.testing.assert_array_equal(back.columns[name], column, err_msg=name)
+        assert back.metrics() == m
+    assert "error_true_5" in trace.to_csv().splitlines()[4]
 
 
 def test_loop_with_delay_holds_still_for_the_delayed_samples() -> None:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.core.camera import Intrinsics
+from app.core.fault import ServoFault
 from app.core.features import StackedJacobian
 
 __all__ = [
@@ -30,10 +31,6 @@ __all__ = [
 JACOBIAN_CHOICES = ("current", "desired", "mean")
 DEPTH_CHOICES = ("true", "goal", "fixed")
 SINGULAR_CONDITION = 1e6  # cond(J) above this is treated as singular
-
-
-class ServoFault(RuntimeError):
-    """A state the control law cannot act on; the message says why, for a student."""
 
 
 def pseudo_inverse_solve(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, float]:

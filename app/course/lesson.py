@@ -20,12 +20,12 @@ import importlib
 import pkgutil
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from enum import StrEnum
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from app.core import geometry as geo
+from app.core.choice import Choice
 
 __all__ = [
     "Check",
@@ -34,6 +34,7 @@ __all__ = [
     "Claim",
     "Equation",
     "Lesson",
+    "LessonLoop",
     "Param",
     "ParamError",
     "Step",
@@ -54,26 +55,6 @@ def _article(kind: str) -> str:
 
 class ParamError(ValueError):
     """A parameter value or name that cannot be used; the message is for the user."""
-
-
-class Choice(StrEnum):
-    """The choices of a ``choice`` parameter, as an enum: a member's *value* is its key (what
-    ``--set`` takes, what the code compares, what a trace records), its *label* is what the
-    browser shows (the value unless given)::
-
-        class EstimatedCamera(Choice):
-            ERROR_SLIDERS = "error sliders"
-            CALIBRATED = "calibrated", "calibrated (2e)"
-
-    Members are strings (``EstimatedCamera.CALIBRATED == "calibrated"``), so a value read from
-    a file or the command line compares equal to its member.
-    """
-
-    def __new__(cls, value: str, label: str | None = None):
-        member = str.__new__(cls, value)
-        member._value_ = value
-        member.label = label or value
-        return member
 
 
 @dataclass(frozen=True)
@@ -388,6 +369,43 @@ class Check:
     run: Callable[[], CheckResult]
 
 
+@runtime_checkable
+class LessonLoop(Protocol):
+    """What every loop a lesson builds is, whatever its stages: the runner, the UI, the CLI
+    and the tests drive it through this face only (a test holds every lesson to it).
+
+    The state: ``k`` samples taken, ``t`` [s] of the next one, ``settings.period`` [s],
+    ``stop_reason`` (None while the run goes on), ``stopped``, ``converged``.
+    """
+
+    k: int
+    stop_reason: str | None
+
+    @property
+    def t(self) -> float: ...
+
+    @property
+    def stopped(self) -> bool: ...
+
+    @property
+    def converged(self) -> bool: ...
+
+    def step(self) -> bool:
+        """Take one sample (or move the scene one period); False once stopped."""
+
+    def reset(self) -> None:
+        """Back to the start of the run, with the parameters in force."""
+
+    def trace(self) -> Any:
+        """The record so far, as one :class:`~app.sim.trace.Trace`."""
+
+    def metrics(self) -> dict:
+        """What the run achieved so far (what ``vservo run`` prints)."""
+
+    def view(self) -> Any:
+        """What the browser shows now, an :class:`~app.course.view.View`."""
+
+
 @dataclass(frozen=True)
 class Lesson:
     id: str
@@ -415,10 +433,23 @@ class Lesson:
         """All parameter values: defaults, overridden by ``values`` and by parsed ``texts``."""
         return resolve_params(self.params, self.id, values, texts)
 
+    def start(self, params: Mapping[str, Any]) -> LessonLoop:
+        """The run of resolved parameter values ``params``, ready to step: ``build(params)``,
+        whose ``reset()`` builds it again from the same start, and whose record names this
+        lesson."""
+        params = dict(params)
+        loop = self.build(params)
+        loop.restart = lambda: self.start(params)
+        meta = getattr(loop, "meta", None)
+        if isinstance(meta, dict):
+            meta.setdefault("lesson", self.id)
+        return loop
+
     def run(self, values: Mapping[str, Any] | None = None, **overrides: Any):
-        """Build and run headless; the :class:`~app.sim.trace.Trace`."""
+        """Build and run headless; what the loop's ``run()`` returns (a servo loop's
+        :class:`~app.sim.trace.Trace`, a scene the loop itself: its ``trace()`` then)."""
         params = self.resolve({**(values or {}), **overrides})
-        return self.build(params).run()
+        return self.start(params).run()
 
 
 class UnknownLesson(LookupError):

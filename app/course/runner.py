@@ -24,18 +24,46 @@ import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 from app.course.lesson import Lesson, ParamError
 from app.course.view import View
 
-__all__ = ["SPEEDS", "LessonRunner", "Snapshot"]
+__all__ = ["SPEEDS", "Control", "LessonRunner", "SetSpeed", "ShowStep", "Snapshot"]
 
 log = logging.getLogger(__name__)
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # multiples of real time offered to the student
 STEP_CHECK_PERIOD = 0.25  # [s] how often the current guided step's condition is evaluated
 MAX_CATCH_UP = 0.25  # [s] after a stall longer than this the schedule restarts from now
+
+
+class Control(Enum):
+    """A run control pressed in the UI."""
+
+    PLAY = "play"  # run in real time (a stopped run starts again from its start)
+    PAUSE = "pause"
+    STEP = "step"  # pause and take exactly one sample
+    RESET = "reset"  # a new run from the start with the current parameters
+    REFRESH = "refresh"  # publish a snapshot now
+
+
+@dataclass(frozen=True)
+class SetSpeed:
+    """Run at ``speed`` times real time."""
+
+    speed: float
+
+
+@dataclass(frozen=True)
+class ShowStep:
+    """The guided step the student is on (its condition is the one evaluated)."""
+
+    index: int
+
+
+Command = Control | SetSpeed | ShowStep
 
 
 @dataclass
@@ -92,7 +120,7 @@ class LessonRunner:
     ):
         self.lesson = lesson
         self.params = lesson.resolve(values)
-        self.loop = lesson.build(self.params)
+        self.loop = lesson.start(self.params)
         self.sink = sink
         self.max_fps = max_fps
         self.speed = 1.0
@@ -102,8 +130,8 @@ class LessonRunner:
         self.steps_done = [False] * len(lesson.steps)
         self.lock = threading.Lock()  # held while the worker changes the loop
         self._cv = threading.Condition()
-        self._pending: dict[str, Any] = {}
-        self._commands: list[str] = []
+        self._pending: dict[str, Any] = {}  # parameter values handed over (the latest wins)
+        self._commands: list[Command] = []  # in the order they came
         self._closed = False
         self._notice = ""
         self._reverted: dict[str, Any] = {}
@@ -117,7 +145,9 @@ class LessonRunner:
     def set_param(self, name: str, value: Any) -> None:
         """Hand a new value to the loop (validated now, applied before the next tick)."""
         value = self.lesson.param(name).validate(value)
-        self._send(param=(name, value))
+        with self._cv:
+            self._pending[name] = value
+            self._cv.notify()
 
     def latest(self, name: str) -> Any:
         """The value of parameter ``name`` the loop uses, or will use from its next tick (a
@@ -129,31 +159,31 @@ class LessonRunner:
 
     def play(self) -> None:
         """Run in real time (a stopped run starts again from its start)."""
-        self._send("play")
+        self.send(Control.PLAY)
 
     def pause(self) -> None:
-        self._send("pause")
+        self.send(Control.PAUSE)
 
     def step_once(self) -> None:
         """Pause and take exactly one sample."""
-        self._send("step")
+        self.send(Control.STEP)
 
     def reset(self) -> None:
         """A new run from the start with the current parameters (keeps play/pause)."""
-        self._send("reset")
+        self.send(Control.RESET)
 
     def set_speed(self, speed: float) -> None:
         if not SPEEDS[0] <= float(speed) <= SPEEDS[-1]:
             raise ParamError(f"speed must be between x{SPEEDS[0]:g} and x{SPEEDS[-1]:g}")
-        self._send(speed=float(speed))
+        self.send(SetSpeed(float(speed)))
 
     def set_step(self, index: int) -> None:
         """The guided step the student is on (its condition is the one evaluated)."""
-        self._send(step_index=max(0, min(int(index), len(self.lesson.steps) - 1)))
+        self.send(ShowStep(max(0, min(int(index), len(self.lesson.steps) - 1))))
 
     def refresh(self) -> None:
         """Ask for a snapshot now (e.g. for a view that has just been drawn)."""
-        self._send("refresh")
+        self.send(Control.REFRESH)
 
     def close(self, timeout: float = 5.0) -> None:
         """Stop the worker thread and wait for it."""
@@ -172,22 +202,10 @@ class LessonRunner:
         with self.lock:
             return self.loop.csv()
 
-    def _send(
-        self,
-        command: str | None = None,
-        param: tuple[str, Any] | None = None,
-        speed: float | None = None,
-        step_index: int | None = None,
-    ) -> None:
+    def send(self, command: Command) -> None:
+        """Hand a command to the worker (applied, in order, before its next tick)."""
         with self._cv:
-            if command:
-                self._commands.append(command)
-            if param:
-                self._pending[param[0]] = param[1]
-            if speed is not None:
-                self._pending["__speed__"] = speed
-            if step_index is not None:
-                self._pending["__step__"] = step_index
+            self._commands.append(command)
             self._cv.notify()
 
     # --- the worker ----------------------------------------------------------------------
@@ -237,12 +255,16 @@ class LessonRunner:
             log.exception("a step of %s failed", self.lesson.id)
             self.loop.stop_reason = f"the lesson failed: {type(err).__name__}: {err}"
 
-    def _apply(self, pending: dict[str, Any], commands: list[str]) -> int:
+    def _apply(self, pending: dict[str, Any], commands: list[Command]) -> int:
         """Apply the inbox; the number of single steps asked for."""
-        if "__speed__" in pending:
-            self.speed = pending.pop("__speed__")
-        if "__step__" in pending:
-            self.current_step = pending.pop("__step__")
+        controls: list[Control] = []
+        for command in commands:
+            if isinstance(command, SetSpeed):
+                self.speed = command.speed
+            elif isinstance(command, ShowStep):
+                self.current_step = command.index
+            else:
+                controls.append(command)
         ticks = 0
         fresh = False  # a new run was built in this pass (a reset after it changes nothing)
         if pending:
@@ -260,15 +282,15 @@ class LessonRunner:
                 self._reverted = {n: old[n] for n in pending}
                 self.params = old
                 self._notice = f"not applied: {err}"
-        for command in commands:  # in the order they came: Reset then Step steps the new run
-            new_run = command == "reset" or (command == "play" and self.loop.stopped)
+        for control in controls:  # in the order they came: Reset then Step steps the new run
+            new_run = control is Control.RESET or (control is Control.PLAY and self.loop.stopped)
             if new_run and not fresh:
                 fresh = self._try_rebuild()
-            if command == "play":
+            if control is Control.PLAY:
                 self.playing = True
-            elif command == "pause":
+            elif control is Control.PAUSE:
                 self.playing = False
-            elif command == "step":
+            elif control is Control.STEP:
                 self.playing = False
                 if self.loop.stopped:
                     self._notice = "the run has stopped: press Reset (or Play) to run again"
@@ -286,7 +308,7 @@ class LessonRunner:
             return False
 
     def _rebuild(self) -> None:
-        loop = self.lesson.build(self.params)  # may raise ParamError: the old run stays
+        loop = self.lesson.start(self.params)  # may raise ParamError: the old run stays
         with self.lock:
             self.loop = loop
         self._new_run()
@@ -302,9 +324,12 @@ class LessonRunner:
             return False
         try:
             met = bool(step.done(self.loop, self.params))
-        except Exception:  # a condition that cannot be evaluated yet is not met
-            log.debug("step condition %s failed", step.title, exc_info=True)
-            met = False
+        except Exception as err:  # a broken condition is the lesson's bug: say so, once
+            log.exception("the condition of step %d of %s raised", i + 1, self.lesson.id)
+            notice = f"step {i + 1}'s condition could not be checked: {type(err).__name__}: {err}"
+            changed = notice != self._notice
+            self._notice = notice
+            return changed
         self.steps_done[i] = met
         return met
 

@@ -5,19 +5,21 @@ It has the face the runner drives (``step``, ``k``, ``t``, ``settings.period``, 
 lesson gives ``draw(loop) -> View`` and, if its scene moves with time, ``advance(loop, dt)``;
 ``configure`` changes ``loop.params`` (live parameters act at the next view); a static scene
 may give ``measure(loop) -> dict``, recorded at the start and after every change (and its
-headless metrics). Whatever is recorded with :meth:`SceneLoop.record` is the run's CSV.
+headless metrics). Whatever is recorded with :meth:`SceneLoop.record` is the run's
+:class:`~app.sim.trace.Trace` (kind ``scene``, one column per recorded name).
 """
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from app.course.view import View
-from app.sim.servo_loop import LoopSettings, RunState
+from app.sim.pipeline import LoopSettings, RunState
+from app.sim.trace import Trace
 
 __all__ = ["SceneLoop"]
 
@@ -44,6 +46,7 @@ class SceneLoop(RunState):
         self.settings = LoopSettings(period=period, max_steps=max_steps)
         self.state: dict[str, Any] = {}  # the lesson's own state
         self.rows: list[dict[str, float]] = []
+        self.meta: dict[str, Any] = {"params": dict(params)}  # the trace's metadata
         self.k = 0
         self.stop_reason: str | None = None
         self._measure = measure  # numbers of the current setting: a record row per change
@@ -98,12 +101,8 @@ class SceneLoop(RunState):
         return out
 
     def save(self, path) -> Path:
-        """Write the record as ``.csv``."""
-        path = Path(path)
-        if path.suffix != ".csv":
-            raise ValueError(f"this lesson's record is saved as .csv, not {path.suffix!r}")
-        path.write_text(self.csv())
-        return path
+        """Write the record as ``.npz`` or ``.csv`` (see :meth:`trace`)."""
+        return self.trace().save(path)
 
     def record(self, **values: float) -> None:
         """One row of the run's record (the time is added)."""
@@ -112,13 +111,22 @@ class SceneLoop(RunState):
     def view(self) -> View:
         return self.draw(self)
 
-    def csv(self) -> str:
-        """The recorded rows as CSV (columns in order of first appearance)."""
-        columns: list[str] = []
+    def trace(self) -> Trace:
+        """The recorded rows as one trace: a column per name, in order of first appearance,
+        NaN in a row that did not record it; the stop reason ("running" while a scene in time
+        goes on, "static" for a scene without time)."""
+        names: list[str] = []
         for row in self.rows:
-            columns += [name for name in row if name not in columns]
-        out = io.StringIO()
-        writer = csv.DictWriter(out, fieldnames=columns or ["t"], lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(self.rows)
-        return out.getvalue()
+            names += [name for name in row if name != "t" and name not in names]
+        t = np.array([row["t"] for row in self.rows], dtype=float)
+        columns = {
+            name: np.array([row.get(name, np.nan) for row in self.rows], dtype=float)
+            for name in names
+        }
+        reason = self.stop_reason or ("running" if self.animated else "static")
+        self.meta["params"] = dict(self.params)
+        return Trace(t, columns, reason, dict(self.meta), "scene")
+
+    def csv(self) -> str:
+        """The record as CSV (:meth:`Trace.to_csv`)."""
+        return self.trace().to_csv()

@@ -40,9 +40,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from app.control.ibvs import ResolvedRateIbvs, ServoFault, pseudo_inverse_solve
+from app.control.ibvs import ResolvedRateIbvs, pseudo_inverse_solve
 from app.core import geometry as geo
 from app.core.camera import Camera
+from app.core.fault import ServoFault
 from app.core.features import jacobian_camera_motion
 from app.robot.devices import PandaArm
 from app.robot.joint_servo import (
@@ -58,7 +59,7 @@ from app.robot.joint_servo import (
     phi_functions,
     step_response,
 )
-from app.sim.servo_loop import RunState
+from app.sim.pipeline import RunState
 from app.world.scene import EyeInHandScene
 
 __all__ = [

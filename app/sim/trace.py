@@ -1,9 +1,13 @@
-"""The record of a run: per-sample arrays, metadata, metrics, and ``.npz`` / ``.csv`` files.
+"""The record of a run, the same type for every lesson: per-sample columns, metadata, metrics,
+and ``.npz`` / ``.csv`` files read back by one :func:`load`.
 
-Sample ``i`` holds the state at ``t[i]`` *before* that sample's command is applied:
+A :class:`Trace` is ``t`` (N,) [s], named columns (each an array whose first axis is the
+sample), the ``stop_reason``, ``meta`` (lesson id, parameter values, seed, ...) and a ``kind``
+that names which :func:`metrics` apply. Sample ``i`` holds the state at ``t[i]`` *before* that
+sample's command is applied. A servo loop's trace (kinds ``ibvs`` and ``pbvs``) has the
+servo columns:
 
 ==========================  =====================================================
-``t`` (N,)                  time [s]
 ``T_cam_target`` (N,4,4)    the true pose of the target in the camera frame
 ``velocity_cam`` (N,6)      the commanded camera screw ``[T; Omega]`` [m/s, rad/s]
 ``features_px`` (N,2k)      the measured features [px] (with noise)
@@ -15,8 +19,9 @@ Sample ``i`` holds the state at ``t[i]`` *before* that sample's command is appli
 ``q`` (N,nq)                joint positions [rad] (nq = 0 for the ideal device)
 ==========================  =====================================================
 
-plus ``stop_reason`` and ``meta`` (lesson id, parameter values, seed, true and estimated
-intrinsics, goal pose, vservo version).
+plus whatever columns its stages add (a PBVS run: ``T_world_ee``, ``T_hat_cam_target``,
+``error_estimated``, ``error_true``, ``velocity_ee``). Other lessons record their own
+columns (kind ``scene``). Columns read as attributes: ``trace.T_cam_target``.
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,10 +37,17 @@ import numpy as np
 
 from app.core import geometry as geo
 
-__all__ = ["Trace", "TraceRecorder", "load", "metrics"]
+__all__ = [
+    "SERVO_COLUMNS",
+    "Trace",
+    "TraceRecorder",
+    "chord_deviation",
+    "load",
+    "metrics",
+    "pair_trace",
+]
 
-ARRAYS = (
-    "t",
+SERVO_COLUMNS = (
     "T_cam_target",
     "velocity_cam",
     "features_px",
@@ -46,27 +58,32 @@ ARRAYS = (
     "limited",
     "q",
 )
+_SCREW = ("Tx", "Ty", "Tz", "wx", "wy", "wz")
+_RESERVED = ("t", "stop_reason", "meta_json", "kind", "columns_json")  # npz keys not columns
 
 
-@dataclass
+@dataclass(eq=False)
 class Trace:
-    """A finished run (see the module docstring for the fields)."""
+    """A run's record (see the module docstring); ``trace.NAME`` is column NAME."""
 
     t: np.ndarray
-    T_cam_target: np.ndarray
-    velocity_cam: np.ndarray
-    features_px: np.ndarray
-    features_desired_px: np.ndarray
-    error_norm: np.ndarray
-    depth: np.ndarray
-    condition: np.ndarray
-    limited: np.ndarray
-    q: np.ndarray
+    columns: dict[str, np.ndarray] = field(default_factory=dict)
     stop_reason: str = ""
     meta: dict = field(default_factory=dict)
+    kind: str = "scene"  # ibvs | pbvs | scene | pair: which metrics apply
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        columns = self.__dict__.get("columns")
+        if columns is None or name not in columns:
+            raise AttributeError(f"this {self.__dict__.get('kind')} trace has no column {name!r}")
+        return columns[name]
 
     def __len__(self) -> int:
         return len(self.t)
+
+    def shapes(self) -> dict[str, list[int]]:
+        """Each column's shape of one sample (``[]`` for a number)."""
+        return {name: list(np.shape(a)[1:]) for name, a in self.columns.items()}
 
     # --- files -------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
@@ -82,57 +99,81 @@ class Trace:
         return path
 
     def _npz_dict(self) -> dict:
-        out = {name: getattr(self, name) for name in ARRAYS}
+        out = {"t": self.t, **self.columns}
         out["stop_reason"] = np.array(self.stop_reason)
         out["meta_json"] = np.array(json.dumps(self.meta))
+        out["kind"] = np.array(self.kind)
+        out["columns_json"] = np.array(json.dumps(list(self.columns)))
         return out
 
-    def _columns(self) -> list[tuple[str, np.ndarray]]:
-        n = len(self)
-        cols: list[tuple[str, np.ndarray]] = [("t", self.t)]
-        T = self.T_cam_target.reshape(n, 16)
-        cols += [(f"T_cam_target_{i}{j}", T[:, 4 * i + j]) for i in range(4) for j in range(4)]
-        cols += [(f"velocity_cam_{c}", self.velocity_cam[:, i]) for i, c in enumerate(_SCREW)]
-        k = self.features_px.shape[1] // 2
-        for name in ("features_px", "features_desired_px"):
-            arr = getattr(self, name)
-            for p in range(k):
-                cols += [(f"{name}_{p}_u", arr[:, 2 * p]), (f"{name}_{p}_v", arr[:, 2 * p + 1])]
-        cols.append(("error_norm", self.error_norm))
-        cols += [(f"depth_{p}", self.depth[:, p]) for p in range(self.depth.shape[1])]
-        cols.append(("condition", self.condition))
-        cols.append(("limited", self.limited.astype(int)))
-        cols += [(f"q_{j}", self.q[:, j]) for j in range(self.q.shape[1])]
-        return cols
-
     def to_csv(self) -> str:
-        """The trace as CSV: ``# key: json`` header lines, then one row per sample."""
+        """The trace as CSV: ``# key: json`` header lines (stop reason, meta, kind, and each
+        column's sample shape and type), then one row per sample."""
         buf = io.StringIO()
         buf.write(f"# stop_reason: {json.dumps(self.stop_reason)}\n")
         buf.write(f"# meta: {json.dumps(self.meta)}\n")
-        cols = self._columns()
+        buf.write(f"# kind: {json.dumps(self.kind)}\n")
+        spec = {n: {"shape": s, "dtype": _dtype(self.columns[n])} for n, s in self.shapes().items()}
+        buf.write(f"# columns: {json.dumps(spec)}\n")
+        n = len(self)
+        names, flat = ["t"], [np.asarray(self.t, dtype=float)]
+        for name, shape in self.shapes().items():
+            names += flat_names(name, shape)
+            width = int(np.prod(shape))
+            flat += list(np.asarray(self.columns[name], dtype=float).reshape(n, width).T)
         writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow([name for name, _ in cols])
-        for i in range(len(self)):
-            writer.writerow([repr(float(col[i])) for _, col in cols])
+        writer.writerow(names)
+        for i in range(n):
+            writer.writerow([repr(float(col[i])) for col in flat])
         return buf.getvalue()
 
     # --- metrics -----------------------------------------------------------------------
     def metrics(self, tolerance_px: float | None = None) -> dict:
         return metrics(self, tolerance_px)
 
+    def part(self, label: str) -> Trace:
+        """One run of a :func:`pair_trace` (its own length, kind and meta)."""
+        parts = self.meta["parts"]
+        if label not in parts:
+            raise KeyError(f"this trace has no part {label!r}: {', '.join(parts)}")
+        info = parts[label]
+        n = info["samples"]
+        prefix = f"{label}/"
+        cols = {k[len(prefix) :]: v[:n] for k, v in self.columns.items() if k.startswith(prefix)}
+        return Trace(self.t[:n], cols, info["stop_reason"], info["meta"], info["kind"])
 
-_SCREW = ("Tx", "Ty", "Tz", "wx", "wy", "wz")
+
+def _dtype(array: np.ndarray) -> str:
+    return "bool" if np.asarray(array).dtype == bool else "float"
+
+
+def flat_names(name: str, shape: list[int]) -> list[str]:
+    """The CSV columns of one column of sample shape ``shape``: ``name`` for a number; the
+    pose entries ``name_ij`` of a (4,4); ``name_Tx`` ... ``name_wz`` of a ``velocity*``
+    screw; ``name_p_u`` / ``name_p_v`` of ``features*`` (point p); else ``name_i``."""
+    if not shape:
+        return [name]
+    if shape == [4, 4]:
+        return [f"{name}_{i}{j}" for i in range(4) for j in range(4)]
+    if shape == [6] and name.startswith("velocity"):
+        return [f"{name}_{c}" for c in _SCREW]
+    if len(shape) == 1 and name.startswith("features") and shape[0] % 2 == 0:
+        return [f"{name}_{p}_{c}" for p in range(shape[0] // 2) for c in "uv"]
+    return [f"{name}_{i}" for i in range(int(np.prod(shape)))]
 
 
 def load(path: str | Path) -> Trace:
-    """Read a trace written by :meth:`Trace.save` (``.npz`` or ``.csv``)."""
+    """Read a trace written by :meth:`Trace.save` (``.npz`` or ``.csv``), of any lesson."""
     path = Path(path)
     if path.suffix == ".npz":
         with np.load(path, allow_pickle=False) as z:
-            arrays = {name: z[name] for name in ARRAYS}
+            names = json.loads(str(z["columns_json"]))
             return Trace(
-                **arrays, stop_reason=str(z["stop_reason"]), meta=json.loads(str(z["meta_json"]))
+                t=z["t"],
+                columns={name: z[name] for name in names},
+                stop_reason=str(z["stop_reason"]),
+                meta=json.loads(str(z["meta_json"])),
+                kind=str(z["kind"]),
             )
     if path.suffix == ".csv":
         return _from_csv(path.read_text())
@@ -148,31 +189,51 @@ def _from_csv(text: str) -> Trace:
     rows = list(csv.reader(lines))
     names = rows[0]
     data = np.array(rows[1:], dtype=float).reshape(-1, len(names))
-    col = {name: data[:, i] for i, name in enumerate(names)}
-
-    def group(prefix: str, suffix: str = r"\d+") -> np.ndarray:
-        """The columns named exactly ``prefix`` + ``suffix`` (a regex), in file order."""
-        pattern = re.compile(re.escape(prefix) + suffix)
-        picked = [name for name in names if pattern.fullmatch(name)]
-        return (
-            np.stack([col[name] for name in picked], axis=1) if picked else np.empty((len(data), 0))
-        )
-
+    col = {name: data[:, i] for i, name in enumerate(names)}  # other columns are ignored
     n = len(data)
+    columns = {}
+    for name, spec in dict(header.get("columns", {})).items():
+        shape = list(spec["shape"])
+        if not shape:
+            array = col[name]
+        else:
+            names_ = flat_names(name, shape)
+            flat = np.stack([col[c] for c in names_], axis=1) if names_ else np.empty((n, 0))
+            array = flat.reshape(n, *shape)
+        columns[name] = array.astype(bool) if spec["dtype"] == "bool" else array
     return Trace(
         t=col["t"],
-        T_cam_target=group("T_cam_target_", r"\d\d").reshape(n, 4, 4),
-        velocity_cam=group("velocity_cam_", "(?:" + "|".join(_SCREW) + ")"),
-        features_px=group("features_px_", r"\d+_[uv]"),
-        features_desired_px=group("features_desired_px_", r"\d+_[uv]"),
-        error_norm=col["error_norm"],
-        depth=group("depth_"),
-        condition=col["condition"],
-        limited=col["limited"].astype(bool),
-        q=group("q_"),
+        columns=columns,
         stop_reason=str(header.get("stop_reason", "")),
         meta=dict(header.get("meta", {})),
+        kind=str(header.get("kind", "scene")),
     )
+
+
+def pair_trace(labels: tuple[str, str], first: Trace, second: Trace) -> Trace:
+    """Two runs stepped together as one trace (kind ``pair``): each column under
+    ``label/name``, padded with NaN (False) to the longer run; ``meta["parts"]`` keeps each
+    run's length, kind, stop reason and meta, so :meth:`Trace.part` gives it back."""
+    longer = first if len(first) >= len(second) else second
+    n = len(longer)
+    columns: dict[str, np.ndarray] = {}
+    parts = {}
+    for label, trace in zip(labels, (first, second), strict=True):
+        for name, array in trace.columns.items():
+            fill = False if array.dtype == bool else np.nan
+            pad = np.full((n - len(trace), *array.shape[1:]), fill, dtype=array.dtype)
+            columns[f"{label}/{name}"] = np.concatenate([array, pad])
+        parts[label] = {
+            "samples": len(trace),
+            "kind": trace.kind,
+            "stop_reason": trace.stop_reason,
+            "meta": trace.meta,
+        }
+    reason = "; ".join(f"{label}: {parts[label]['stop_reason']}" for label in labels)
+    return Trace(longer.t.copy(), columns, reason, {"parts": parts}, "pair")
+
+
+# --- metrics ---------------------------------------------------------------------------
 
 
 def _straightness(path: np.ndarray) -> float:
@@ -184,8 +245,48 @@ def _straightness(path: np.ndarray) -> float:
     return float(np.linalg.norm(path[-1] - path[0]) / arc)
 
 
+def chord_deviation(path: np.ndarray) -> float:
+    """The largest distance [m] of a polyline's points (M,3) from its chord (first to last).
+
+    0 for a straight path. If the path ends where it began, the distance from that point.
+    """
+    path = np.asarray(path, dtype=float).reshape(-1, 3)
+    if len(path) < 2:
+        return 0.0
+    d = path - path[0]
+    chord = path[-1] - path[0]
+    length = float(np.linalg.norm(chord))
+    if length < 1e-12:
+        return float(np.linalg.norm(d, axis=1).max())
+    along = d @ (chord / length)
+    return float(np.linalg.norm(d - np.outer(along, chord / length), axis=1).max())
+
+
 def metrics(trace: Trace, tolerance_px: float | None = None) -> dict:
-    """What a run achieved.
+    """What a run achieved, by its kind: :func:`image_metrics` (``ibvs``),
+    :func:`pose_metrics` (``pbvs``), each part's prefixed by its label (``pair``), or the last
+    sample's columns (``scene``)."""
+    if trace.kind == "ibvs":
+        return image_metrics(trace, tolerance_px)
+    if trace.kind == "pbvs":
+        return pose_metrics(trace)
+    if trace.kind == "pair":
+        out: dict = {}
+        for label in trace.meta["parts"]:
+            part = trace.part(label)
+            out.update({f"{label} {key}": value for key, value in part.metrics().items()})
+        return out
+    out = {"samples": len(trace), "stop_reason": trace.stop_reason}
+    if len(trace):
+        out["time_s"] = float(trace.t[-1])
+        for name, array in trace.columns.items():
+            if np.ndim(array) == 1:
+                out[name] = array[-1].item()
+    return out
+
+
+def image_metrics(trace: Trace, tolerance_px: float | None = None) -> dict:
+    """What an image-based run achieved.
 
     ``converged``: the error fell below ``tolerance_px`` (default: the run's own tolerance in
     ``meta``); ``samples_to_converge``: the index of the first such sample (None if never);
@@ -222,40 +323,101 @@ def metrics(trace: Trace, tolerance_px: float | None = None) -> dict:
     return out
 
 
-class TraceRecorder:
-    """Collects samples while a loop runs; :meth:`finish` makes the :class:`Trace`."""
+def pose_metrics(trace: Trace) -> dict:
+    """What a pose-based run achieved.
 
-    def __init__(self, meta: dict, n_points: int = 0, n_joints: int = 0):
+    ``converged``: the estimated error fell below the tolerances in ``meta``;
+    ``final_position_error_mm`` / ``final_rotation_error_deg``: the *true* end-effector
+    against e* at the last sample; ``final_estimated_*``: what the controller saw;
+    ``ee_path_deviation_mm``: the largest distance of the end-effector's origin from the
+    straight line between its first and last positions; ``image_straightness`` (chord /
+    length of the worst image path) from :func:`image_metrics`.
+    """
+    tol_mm = float(trace.meta.get("tolerance_mm", 0.5))
+    tol_deg = float(trace.meta.get("tolerance_deg", 0.05))
+    n = len(trace)
+    est = trace.error_estimated.reshape(n, 6)
+    true = trace.error_true.reshape(n, 6)
+    est_mm = 1e3 * np.linalg.norm(est[:, :3], axis=1)
+    est_deg = np.degrees(np.linalg.norm(est[:, 3:], axis=1))
+    below = np.flatnonzero((est_mm < tol_mm) & (est_deg < tol_deg))
+    out: dict = {
+        "converged": bool(below.size),
+        "samples_to_converge": int(below[0]) if below.size else None,
+        "steps": n,
+        "time_s": float(trace.t[-1]) if n else 0.0,
+        "stop_reason": trace.stop_reason,
+    }
+    if n:
+        out["final_position_error_mm"] = 1e3 * float(np.linalg.norm(true[-1, :3]))
+        out["final_rotation_error_deg"] = float(np.degrees(np.linalg.norm(true[-1, 3:])))
+        out["final_estimated_position_error_mm"] = float(est_mm[-1])
+        out["final_estimated_rotation_error_deg"] = float(est_deg[-1])
+        out["ee_path_deviation_mm"] = 1e3 * chord_deviation(trace.T_world_ee[:, :3, 3])
+    base = image_metrics(trace)
+    for key in ("image_straightness", "final_image_error_px", "max_depth_m"):
+        if key in base:
+            out[key] = base[key]
+    out["joint_limits_hit"] = bool(np.any(trace.limited))
+    return out
+
+
+class TraceRecorder:
+    """Collects samples while a loop runs; :meth:`finish` makes the :class:`Trace`.
+
+    ``widths``: each column's sample shape, so that an empty trace still has honest shapes
+    (``()`` for a number). Columns are recorded in that order; :meth:`append` takes one
+    value per column.
+    """
+
+    def __init__(self, meta: dict, widths: Mapping[str, tuple[int, ...]], kind: str = "scene"):
         self.meta = meta
-        self.rows: dict[str, list] = {name: [] for name in ARRAYS}
-        # Shapes of one sample's fields, so that an empty trace still has honest shapes.
-        self._widths = {
-            "velocity_cam": 6,
-            "features_px": 2 * n_points,
-            "features_desired_px": 2 * n_points,
-            "depth": n_points,
-            "q": n_joints,
+        self.kind = kind
+        self.shapes = {name: tuple(shape) for name, shape in widths.items()}
+        self.rows: dict[str, list] = {name: [] for name in ("t", *self.shapes)}
+
+    @classmethod
+    def servo(
+        cls, meta: dict, n_points: int, n_joints: int, kind: str = "ibvs", **extra_shapes
+    ) -> TraceRecorder:
+        """A recorder of the servo columns for ``n_points`` points and ``n_joints`` joints,
+        then ``extra_shapes`` (name -> sample shape)."""
+        widths = {
+            "T_cam_target": (4, 4),
+            "velocity_cam": (6,),
+            "features_px": (2 * n_points,),
+            "features_desired_px": (2 * n_points,),
+            "error_norm": (),
+            "depth": (n_points,),
+            "condition": (),
+            "limited": (),
+            "q": (n_joints,),
+            **extra_shapes,
         }
+        return cls(meta, widths, kind)
 
     def __len__(self) -> int:
         return len(self.rows["t"])
 
     def append(self, **sample) -> None:
-        for name in ARRAYS:
+        for name in self.rows:
             self.rows[name].append(sample[name])
 
     def latest(self, name: str, count: int | None = None) -> np.ndarray:
-        """The last ``count`` values of one field (all when None), as an array."""
+        """The last ``count`` values of one column (all when None), as an array."""
         values = self.rows[name] if count is None else self.rows[name][-count:]
         return np.asarray(values)
 
+    def clear(self) -> None:
+        for values in self.rows.values():
+            values.clear()
+
     def finish(self, stop_reason: str) -> Trace:
-        arrays = {}
-        for name in ARRAYS:
+        n = len(self)
+        columns = {}
+        for name, shape in self.shapes.items():
+            dtype = bool if name == "limited" else float
             values = self.rows[name]
-            arrays[name] = np.asarray(values, dtype=float if name != "limited" else bool)
-        if len(self) == 0:  # a run stopped before its first sample: keep the shapes honest
-            arrays["T_cam_target"] = np.empty((0, 4, 4))
-            for name, width in self._widths.items():
-                arrays[name] = np.empty((0, width))
-        return Trace(**arrays, stop_reason=stop_reason, meta=self.meta)
+            columns[name] = np.asarray(values, dtype=dtype).reshape(n, *shape)
+        t = np.asarray(self.rows["t"], dtype=float)
+        return Trace(t, columns, stop_reason, self.meta, self.kind)

@@ -22,7 +22,8 @@ from app.core.errors import hand_eye_estimate
 from app.course.lesson import Param, ParamError
 from app.course.views.servo import ServoView
 from app.robot.devices import IdealDevice, PandaArm, panda_home_T_world_ee
-from app.sim.servo_loop import LoopSettings, ServoLoop
+from app.sim.pipeline import LoopSettings
+from app.sim.servo_loop import ServoLoop
 from app.world.scene import EyeInHandScene, square_target
 
 LESSON_ID = "5d-resolved-rate"  # the lesson that teaches this run: every trace's meta names it

@@ -20,8 +20,8 @@ from app.core.errors import hand_eye_estimate
 from app.course.lesson import Param, ParamError, borrow_param
 from app.course.runs import ibvs as ibvs_run
 from app.course.views.pose import PoseView
+from app.sim.pipeline import LoopSettings
 from app.sim.pose_loop import ECL, PNP_METHODS, SETUPS, PoseScene, PoseServoLoop, PoseSettings
-from app.sim.servo_loop import LoopSettings
 
 LESSON_ID = "4b-pose-based"  # the lesson that teaches this run: every trace's meta names it
 

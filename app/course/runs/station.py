@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.control.ibvs import ServoFault
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
 from app.core.errors import hand_eye_estimate
+from app.core.fault import ServoFault
 from app.course.lesson import Param
 from app.course.scene_loop import SceneLoop
 from app.robot.devices import PandaArm

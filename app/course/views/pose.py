@@ -128,12 +128,12 @@ class PoseView:
     @staticmethod
     def latest_sample(loop: PoseServoLoop) -> tuple[np.ndarray, np.ndarray] | None:
         """The end-effector pose at the latest sample and the e_x_e* estimated there."""
-        est = loop.extra["error_estimated"]
+        est = loop.recorder.rows["error_estimated"]
         if not est:
             return None
         w = np.asarray(est[-1])
         E_hat = geo.make_pose(geo.angle_axis_to_rotation(w[3:]), w[:3])
-        return np.asarray(loop.extra["T_world_ee"][-1]), E_hat
+        return np.asarray(loop.recorder.rows["T_world_ee"][-1]), E_hat
 
     def believed_camera(self, loop: PoseServoLoop) -> np.ndarray | None:
         """Where the controller believes the camera is, if that is off the true pose."""
@@ -154,13 +154,13 @@ class PoseView:
     @staticmethod
     def ee_path(loop: PoseServoLoop) -> np.ndarray:
         now = loop.scene.device.T_world_ee()[:3, 3][None]
-        past = np.asarray(loop.extra["T_world_ee"]).reshape(-1, 4, 4)[:, :3, 3]
+        past = np.asarray(loop.recorder.rows["T_world_ee"]).reshape(-1, 4, 4)[:, :3, 3]
         return np.concatenate([past, now])
 
     @staticmethod
     def _camera_path(loop: PoseServoLoop) -> np.ndarray:
         T_ee_cam = loop.scene.device.T_ee_cam
-        past = np.asarray(loop.extra["T_world_ee"]).reshape(-1, 4, 4) @ T_ee_cam
+        past = np.asarray(loop.recorder.rows["T_world_ee"]).reshape(-1, 4, 4) @ T_ee_cam
         now = loop.scene.device.T_world_cam()[:3, 3][None]
         return np.concatenate([past[:, :3, 3], now])
 
@@ -197,9 +197,9 @@ class PoseView:
     def plots(loop: PoseServoLoop) -> list[Plot]:
         rec = loop.recorder
         t = rec.latest("t").reshape(-1)
-        est = np.asarray(loop.extra["error_estimated"]).reshape(-1, 6)
-        true = np.asarray(loop.extra["error_true"]).reshape(-1, 6)
-        screw = np.asarray(loop.extra["velocity_ee"]).reshape(-1, 6)
+        est = np.asarray(loop.recorder.rows["error_estimated"]).reshape(-1, 6)
+        true = np.asarray(loop.recorder.rows["error_true"]).reshape(-1, 6)
+        screw = np.asarray(loop.recorder.rows["velocity_ee"]).reshape(-1, 6)
 
         def positive(values):
             return np.where(values > 0, values, np.nan)
@@ -279,7 +279,7 @@ class PoseView:
                 f"end-effector path: {1e3 * np.linalg.norm(path[-1] - path[0]):.1f} mm long "
                 f"chord, farthest point {1e3 * chord_deviation(path):.4f} mm off it"
             )
-        screw = loop.extra["velocity_ee"]
+        screw = loop.recorder.rows["velocity_ee"]
         if screw:
             v = np.asarray(screw[-1])
             T, W = 1e3 * v[:3], np.degrees(v[3:])
