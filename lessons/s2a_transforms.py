@@ -14,16 +14,16 @@ import numpy as np
 
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
-from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.lesson import Check, CheckResult, Claim, Equation, Lesson, Param, Step
 from app.course.scene_loop import SceneLoop
 from app.course.view import ArrowSet, CameraView, Frame, ImagePanel, PointSet, TexturedPlane, View
+from app.imaging import palette
 from app.imaging.render import Overlay, TargetRenderer
 from app.robot.devices import PANDA_HOME_Q, PandaArm
 from app.world.scene import square_target
 
 ID = "2a-transforms"
 JOINTS = tuple(f"q{i + 1}" for i in range(7))
-POINT_COLOR = (200, 30, 200)  # magenta: P and its coordinate vectors
 X_0C, X_0E, X_EC = (f"<sup>{a}</sup>x<sub>{b}</sub>" for a, b in ("0c", "0e", "ec"))  # as HTML
 
 
@@ -34,8 +34,9 @@ def _joint_params() -> tuple[Param, ...]:
         low = math.ceil(math.degrees(arm.lower[i]))  # whole degrees inside the limits
         high = math.floor(math.degrees(arm.upper[i]))
         home = round(math.degrees(PANDA_HOME_Q[i]))
-        out.append(Param(name, "float", float(home), f"angle of joint {i + 1}", "deg", low, high,
-                         1.0, group="arm joints (they move e and c)"))  # fmt: skip
+        out.append(Param.float(name, float(home), low=low, high=high, step=1.0, unit="deg",
+                               help=f"angle of joint {i + 1}",
+                               group="arm joints (they move e and c)"))  # fmt: skip
     return tuple(out)
 
 
@@ -50,21 +51,22 @@ def _target_params() -> tuple[Param, ...]:
         ("target_yaw", -90.0, "deg", -180.0, 180.0, 1.0),
     )
     return tuple(
-        Param(name, "float", default, f"{name.split('_')[1]} of ^0 x_t", unit, low, high, step,
-              group=group)
+        Param.float(name, default, low=low, high=high, step=step, unit=unit,
+                    help=f"{name.split('_')[1]} of ^0 x_t", group=group)
         for name, default, unit, low, high, step in specs
     )  # fmt: skip
 
 
+_POINT_GROUP = "point P on the target"
 PARAMS = (
     *_joint_params(),
     *_target_params(),
-    Param("P_x", "float", 0.05, "x of P in the target frame", "m", -0.3, 0.3, 0.01,
-          group="point P on the target"),
-    Param("P_y", "float", -0.05, "y of P in the target frame", "m", -0.3, 0.3, 0.01,
-          group="point P on the target"),
-    Param("P_z", "float", 0.0, "z of P in the target frame (0: on its face)", "m", -0.3, 0.3,
-          0.01, group="point P on the target"),
+    Param.float("P_x", 0.05, low=-0.3, high=0.3, step=0.01, unit="m",
+                help="x of P in the target frame", group=_POINT_GROUP),
+    Param.float("P_y", -0.05, low=-0.3, high=0.3, step=0.01, unit="m",
+                help="y of P in the target frame", group=_POINT_GROUP),
+    Param.float("P_z", 0.0, low=-0.3, high=0.3, step=0.01, unit="m",
+                help="z of P in the target frame (0: on its face)", group=_POINT_GROUP),
 )  # fmt: skip
 
 EQUATIONS = (
@@ -142,8 +144,8 @@ def _draw(loop: SceneLoop) -> View:
     return View(
         frames=frames,
         cameras=[CameraView("camera c", poses["c"], intr.fov_y_rad, intr.aspect, image_rgb=image)],
-        points=[PointSet("P", P_0[None], POINT_COLOR, 0.03)],
-        arrows=[ArrowSet("coordinate vectors of P", starts, P_0[None] - starts, POINT_COLOR)],
+        points=[PointSet("P", P_0[None], palette.RAY, 0.03)],
+        arrows=[ArrowSet("coordinate vectors of P", starts, P_0[None] - starts, palette.RAY)],
         planes=[TexturedPlane("target", poses["t"], texture, renderer.plane_side_m)],
         arm_q=loop.state["arm"].q.copy(),
         images=[ImagePanel("camera c sees P", image, "camera c: the target, P as the orange dot")],
@@ -252,12 +254,16 @@ def check_composition() -> CheckResult:
         P_z = rng.uniform(-1, 1, (5, 3))
         chained = geo.transform_points(T_xy, geo.transform_points(T_yz, P_z))  # (4)
         worst_P = max(worst_P, np.abs(chained - geo.transform_points(T_xz, P_z)).max())  # (6)
-    ok = max(worst_R, worst_t, worst_P) < 1e-13
     detail = (
         f"500 random pairs: |R(7) - R| {worst_R:.1e}, |t(8) - t| {worst_t:.1e} m, "
         f"|x_y(y_x_z(P)) - x_z(P)| {worst_P:.1e} m"
     )
-    return CheckResult(ok, detail)
+    return CheckResult.of(
+        detail,
+        Claim.below("rotation-7", worst_R, 1e-13),
+        Claim.below("translation-8", worst_t, 1e-13),
+        Claim.below("chained-points-6", worst_P, 1e-13),
+    )
 
 
 def check_rpy_round_trip() -> CheckResult:
@@ -273,12 +279,16 @@ def check_rpy_round_trip() -> CheckResult:
     a = geo.pose_from_vector([0, 0, 0, 0.3, np.pi / 2, 0.5])
     b = geo.pose_from_vector([0, 0, 0, 0.5, np.pi / 2, 0.7])
     lock = np.abs(a - b).max()
-    ok = worst_r < 1e-12 and worst_pose < 1e-12 and lock < 1e-12
     detail = (
         f"r -> pose -> r {worst_r:.1e}; pose -> r -> pose {worst_pose:.1e}; at pitch 90 deg "
         f"(roll, yaw) = (0.3, 0.5) and (0.5, 0.7) give one pose ({lock:.1e})"
     )
-    return CheckResult(ok, detail)
+    return CheckResult.of(
+        detail,
+        Claim.below("r-pose-r", worst_r, 1e-12),
+        Claim.below("pose-r-pose", worst_pose, 1e-12),
+        Claim.below("gimbal-lock", lock, 1e-12),
+    )
 
 
 def check_inverse() -> CheckResult:
@@ -292,9 +302,11 @@ def check_inverse() -> CheckResult:
     coords = point_coordinates(loop)
     spread = max(np.abs(geo.transform_points(T, coords[f][None])[0] - coords["0"]).max()
                  for f, T in poses.items())  # fmt: skip
-    ok = worst < 1e-14 and spread < 1e-12
-    return CheckResult(ok, f"x o x^-1 = I to {worst:.1e}; the lesson's four ^fP map to one ^0P "
-                           f"to {spread:.1e} m")  # fmt: skip
+    return CheckResult.of(
+        f"x o x^-1 = I to {worst:.1e}; the lesson's four ^fP map to one ^0P to {spread:.1e} m",
+        Claim.below("pose-times-inverse", worst, 1e-14),
+        Claim.below("frames-agree", spread, 1e-12),
+    )
 
 
 CHECKS = (

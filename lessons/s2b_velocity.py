@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.core import geometry as geo
-from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
+from app.course.lesson import Check, CheckResult, Choice, Claim, Equation, Lesson, Param, Step
 from app.course.scene_loop import SceneLoop
 from app.course.view import (
     SCREW_COLUMNS,
@@ -23,44 +23,65 @@ from app.course.view import (
     View,
     markdown_matrix,
 )
+from app.imaging import palette
 from app.robot.devices import T_EE_CAM_DEFAULT, IdealDevice, PandaArm, panda_home_T_world_ee
 
 ID = "2b-velocity"
-ARROW_COLOR = (220, 40, 40)
 TRAIL_SAMPLES = 400  # the chosen point's path drawn behind it
 PLOT_SAMPLES = 300
+
+
+class ScrewFrame(Choice):
+    """The frame the sliders' screw is expressed in."""
+
+    BASE = "base"  # rotation about the base origin
+    END_EFFECTOR = "end-effector"  # rotation about the hand
+
+
+class HandPoint(Choice):
+    """The point whose A(P) the readout shows."""
+
+    FINGERTIP = "fingertip"
+    CAMERA = "camera"
+    HAND_ORIGIN = "hand origin"
+
+
+class Robot(Choice):
+    """What moves the hand."""
+
+    PANDA = "panda"  # resolved rate, with joint limits
+    IDEAL = "ideal"  # the exact rigid motion
+
 
 # Points rigidly attached to the hand, in end-effector coordinates [m].
 RING = [(0.08 * np.cos(a), 0.08 * np.sin(a), 0.05) for a in np.linspace(0, 2 * np.pi, 7)[:-1]]
 POINTS_E = {
-    "fingertip": (0.0, 0.0, 0.105),
-    "camera": tuple(T_EE_CAM_DEFAULT[:3, 3]),
-    "hand origin": (0.0, 0.0, 0.0),
+    HandPoint.FINGERTIP: (0.0, 0.0, 0.105),
+    HandPoint.CAMERA: tuple(T_EE_CAM_DEFAULT[:3, 3]),
+    HandPoint.HAND_ORIGIN: (0.0, 0.0, 0.0),
 }
 ALL_POINTS_E = np.array(list(POINTS_E.values()) + RING)
 
 SCREW = ("Tx", "Ty", "Tz", "wx", "wy", "wz")
+_SCREW_GROUP = "velocity screw [T; Ω]"
 PARAMS = (
     *(
-        Param(name, "float", 0.0, f"translational velocity {name[1]}", "m/s", -0.2, 0.2, 0.01,
-              group="velocity screw [T; Ω]")
+        Param.float(name, 0.0, low=-0.2, high=0.2, step=0.01, unit="m/s",
+                    help=f"translational velocity {name[1]}", group=_SCREW_GROUP)
         for name in SCREW[:3]
     ),
     *(
-        Param(name, "float", 0.0, f"angular velocity about {name[1]}", "deg/s", -60.0, 60.0, 1.0,
-              group="velocity screw [T; Ω]")
+        Param.float(name, 0.0, low=-60.0, high=60.0, step=1.0, unit="deg/s",
+                    help=f"angular velocity about {name[1]}", group=_SCREW_GROUP)
         for name in SCREW[3:]
     ),
-    Param("frame", "choice", "base", "the frame the screw is expressed in: the base (rotation "
-          "about the base origin) or the end-effector (about the hand)",
-          choices=("base", "end-effector")),
-    Param("point", "choice", "fingertip", "the point whose A(P) the readout shows",
-          choices=tuple(POINTS_E)),
-    Param("arrow_scale", "float", 2.0, "drawn arrow length per unit velocity", "s", 0.1, 5.0,
-          0.1),
-    Param("robot", "choice", "panda", "what moves the hand: the Panda (resolved rate, with "
-          "joint limits) or the ideal device (exact rigid motion)", choices=("panda", "ideal"),
-          live=False),
+    Param.choice("frame", ScrewFrame.BASE, help="the frame the screw is expressed in: the "
+                 "base (rotation about the base origin) or the end-effector (about the hand)"),
+    Param.choice("point", HandPoint.FINGERTIP, help="the point whose A(P) the readout shows"),
+    Param.float("arrow_scale", 2.0, low=0.1, high=5.0, step=0.1, unit="s",
+                help="drawn arrow length per unit velocity"),
+    Param.choice("robot", Robot.PANDA, help="what moves the hand: the Panda (resolved rate, "
+                 "with joint limits) or the ideal device (exact rigid motion)", live=False),
 )  # fmt: skip
 
 EQUATIONS = (
@@ -90,7 +111,7 @@ def screw_from(params) -> np.ndarray:
 def base_screw(params, T_world_ee: np.ndarray) -> np.ndarray:
     """The sliders' screw in base coordinates (rotation about the base origin)."""
     screw = screw_from(params)
-    return screw if params["frame"] == "base" else geo.screw_transform(T_world_ee, screw)
+    return screw if params["frame"] == ScrewFrame.BASE else geo.screw_transform(T_world_ee, screw)
 
 
 def point_velocities(screw_base: np.ndarray, P_world: np.ndarray) -> np.ndarray:
@@ -128,7 +149,7 @@ def _draw(loop: SceneLoop) -> View:
     A = geo.A_of_point(P_world[chosen])
     xi_e = geo.screw_transform(geo.inverse(T), xi)
     path = np.array([[r["P_x"], r["P_y"], r["P_z"]] for r in loop.rows[-TRAIL_SAMPLES:]])
-    lines = [Polyline("path of the chosen point", path, (200, 30, 200))] if len(path) > 1 else []
+    lines = [Polyline("path of the chosen point", path, palette.RAY)] if len(path) > 1 else []
     speeds = [r["speed_predicted"] for r in loop.rows[-PLOT_SAMPLES:]]
     measured = _measured_speeds(loop.rows[-PLOT_SAMPLES - 1 :], loop.settings.period)
     t = np.array([r["t"] for r in loop.rows[-PLOT_SAMPLES:]])
@@ -144,8 +165,9 @@ def _draw(loop: SceneLoop) -> View:
     state = " · joint limit reached" if loop.state.get("limited") else ""
     return View(
         frames=[Frame("base", np.eye(4), 0.2, "0"), Frame("hand", T, 0.1, "e")],
-        points=[PointSet("points on the hand", P_world, (20, 20, 20), 0.015)],
-        arrows=[ArrowSet("point velocities", P_world, v, ARROW_COLOR, loop.params["arrow_scale"])],
+        points=[PointSet("points on the hand", P_world, palette.INK, 0.015)],
+        arrows=[ArrowSet("point velocities", P_world, v, palette.ERROR,
+                         loop.params["arrow_scale"])],
         lines=lines,
         arm_q=device.q.copy() if device.q.size else None,
         plots=[Plot(f"speed of the {loop.params['point']} [m/s]", t,
@@ -174,7 +196,7 @@ def _measured_speeds(rows, period: float) -> np.ndarray:
 
 
 def build(params) -> SceneLoop:
-    device = PandaArm() if params["robot"] == "panda" else IdealDevice(panda_home_T_world_ee())
+    device = PandaArm() if params["robot"] == Robot.PANDA else IdealDevice(panda_home_T_world_ee())
     loop = SceneLoop(params, _draw, _advance, run_steps=50)
     loop.state["device"] = device
     return loop
@@ -205,7 +227,7 @@ STEPS = (
         "far from the rotation axis moves faster; one on it does not move.",
         "Reset, set Tz back to 0 and wz = 20 (deg/s), frame = base, and play: the hand circles "
         "the base's z axis; the arrows are tangent to the circle and grow with the radius.",
-        lambda loop, p: _only(p, "wz") and p["frame"] == "base" and loop.k > 5,
+        lambda loop, p: _only(p, "wz") and p["frame"] == ScrewFrame.BASE and loop.k > 5,
     ),
     Step(
         "The matrix A(P), (13)-(14)",
@@ -214,7 +236,7 @@ STEPS = (
         "readout shows it for the chosen point and multiplies it by the screw.",
         "Set point = camera and compare its A(P) with the fingertip's: the left half is the "
         "same identity, the right half is the point's own skew matrix.",
-        lambda loop, p: p["point"] != "fingertip",
+        lambda loop, p: p["point"] != HandPoint.FINGERTIP,
     ),
     Step(
         "The same screw in another frame",
@@ -223,7 +245,7 @@ STEPS = (
         "translation: T = R ᵉT − R ᵉΩ × t (the screw transform of II-B).",
         "Set frame = end-effector with only wz = 20: the hand spins in place, and the readout "
         "shows a base-frame T that is not zero.",
-        lambda loop, p: p["frame"] == "end-effector" and _only(p, "wz"),
+        lambda loop, p: p["frame"] == ScrewFrame.END_EFFECTOR and _only(p, "wz"),
     ),
     Step(
         "Predicted against measured",
@@ -232,7 +254,7 @@ STEPS = (
         "curvature of the path; the Panda adds what its joint loop and limits do.",
         "Set robot = ideal, a screw with both T and Ω, and watch the two curves lie on top of "
         "each other.",
-        lambda loop, p: p["robot"] == "ideal" and loop.k > 10,
+        lambda loop, p: p["robot"] == Robot.IDEAL and loop.k > 10,
     ),
 )
 
@@ -248,7 +270,7 @@ def check_point_velocity() -> CheckResult:
     """(9)-(14) against a central difference of the exact motion exp(xi t) applied to P."""
     rng = np.random.default_rng(11)
     h = 1e-5  # [s]
-    worst = 0.0
+    worst = dict.fromkeys(("eqs-9-11", "eq-12", "eq-13", "eq-14"), 0.0)  # [m/s]
     for xi in _random_screws(rng, 200):
         P = rng.uniform(-1.0, 1.0, 3)
         moved = [geo.transform_points(geo.exp_screw(xi, s), P[None])[0] for s in (h, -h)]
@@ -258,15 +280,19 @@ def check_point_velocity() -> CheckResult:
         eq12 = np.cross(xi[3:], P) + xi[:3]
         eq13 = -geo.skew(P) @ xi[3:] + xi[:3]
         eq14 = geo.A_of_point(P) @ xi
-        worst = max(worst, *(np.abs(e - fd).max() for e in (eq9_11, eq12, eq13, eq14)))
-    return CheckResult(worst < 1e-8, f"200 screws: (9)-(14) vs central difference {worst:.1e} m/s")
+        for name, e in zip(worst, (eq9_11, eq12, eq13, eq14), strict=True):
+            worst[name] = max(worst[name], np.abs(e - fd).max())
+    return CheckResult.of(
+        f"200 screws: (9)-(14) vs central difference {max(worst.values()):.1e} m/s",
+        *(Claim.below(name, w, 1e-8) for name, w in worst.items()),
+    )
 
 
 def check_screw_transform() -> CheckResult:
     """The base-frame screw of II-B against the finite difference of the composed motion."""
     rng = np.random.default_rng(12)
     h = 1e-5
-    worst_screw = worst_point = 0.0
+    worst_formula = worst_function = worst_point = 0.0
     for xi_e in _random_screws(rng, 200):
         T = geo.make_pose(geo.angle_axis_to_rotation(rng.normal(size=3)), rng.uniform(-1, 1, 3))
         R, t = T[:3, :3], T[:3, 3]
@@ -274,23 +300,27 @@ def check_screw_transform() -> CheckResult:
         # The hand moves as T(s) = T exp(xi_e s); its base-frame screw is log(T(s) T^-1) / s.
         moved = [T @ geo.exp_screw(xi_e, s) @ geo.inverse(T) for s in (h, -h)]
         fd = (geo.log_pose(moved[0]) - geo.log_pose(moved[1])) / (2 * h)
-        worst_screw = max(worst_screw, np.abs(formula - fd).max(),
-                          np.abs(geo.screw_transform(T, xi_e) - fd).max())  # fmt: skip
+        worst_formula = max(worst_formula, np.abs(formula - fd).max())
+        worst_function = max(worst_function, np.abs(geo.screw_transform(T, xi_e) - fd).max())
         P_e = rng.uniform(-0.2, 0.2, 3)  # (15): a point given in end-effector coordinates
         P = [geo.transform_points(T @ geo.exp_screw(xi_e, s), P_e[None])[0] for s in (h, -h)]
         eq15 = geo.A_of_point(geo.transform_points(T, P_e[None])[0]) @ formula
         worst_point = max(worst_point, np.abs(eq15 - (P[0] - P[1]) / (2 * h)).max())
-    ok = worst_screw < 1e-8 and worst_point < 1e-8
-    return CheckResult(ok, f"200 poses and screws: screw {worst_screw:.1e}, point (15) "
-                           f"{worst_point:.1e}")  # fmt: skip
+    worst_screw = max(worst_formula, worst_function)
+    return CheckResult.of(
+        f"200 poses and screws: screw {worst_screw:.1e}, point (15) {worst_point:.1e}",
+        Claim.below("formula-ii-b", worst_formula, 1e-8),
+        Claim.below("screw-transform", worst_function, 1e-8),
+        Claim.below("point-15", worst_point, 1e-8),
+    )
 
 
 def check_lesson_arrows() -> CheckResult:
     """On the ideal device, the drawn arrows are the points' velocities: the chord over one
     sample equals arrow * T to second order (and the screw in the end-effector frame too)."""
     worst = 0.0
-    for frame in ("base", "end-effector"):
-        params = LESSON.resolve({"robot": "ideal", "frame": frame, "Tx": 0.05, "wz": 20.0,
+    for frame in ScrewFrame:
+        params = LESSON.resolve({"robot": Robot.IDEAL, "frame": frame, "Tx": 0.05, "wz": 20.0,
                                  "wx": -10.0})  # fmt: skip
         loop = build(params)
         loop.params["arrow_scale"] = 1.0
@@ -301,7 +331,10 @@ def check_lesson_arrows() -> CheckResult:
         rel = np.abs(chord - before.vectors_world).max() / np.abs(before.vectors_world).max()
         worst = max(worst, rel)
     # |chord/T - v| / |v| is of order |Omega| T / 2 = 0.39 rad/s * 0.04 s / 2 = 0.008
-    return CheckResult(worst < 0.02, f"chord / T vs arrows over one 40 ms sample: {worst:.2%}")
+    return CheckResult.of(
+        f"chord / T vs arrows over one 40 ms sample: {worst:.2%}",
+        Claim.below("chord-vs-arrow", worst, 0.02),
+    )
 
 
 CHECKS = (

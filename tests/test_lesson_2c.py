@@ -9,7 +9,9 @@ from numpy.testing import assert_allclose
 from app.core import geometry as geo
 from app.core.camera import PERSPECTIVE, fit_affine
 from app.course.lesson import ParamError, get_lesson
-from lessons import s2c_projection as s2c
+from app.imaging import palette
+from lessons.s2c_projection import analysis as s2c
+from lessons.s2c_projection.view import panel_images
 
 LESSON = get_lesson("2c-projection")
 
@@ -72,10 +74,10 @@ def test_numbers_agree_with_the_equations_written_out() -> None:
 def test_images_are_drawn_where_the_models_project() -> None:
     """A box corner's pixel carries its model's colour (catches a flipped axis or offset)."""
     a = s2c.Analysis(LESSON.resolve({"overlay": False}))
-    images = s2c.panel_images(a)
+    images = panel_images(a)
     to_px = s2c.INTRINSICS.image_to_px
     models = (None, a.ortho, a.fit.model)
-    colours = (s2c.PERSPECTIVE_RGB, s2c.ORTHO_RGB, s2c.AFFINE_RGB)
+    colours = (palette.PERSPECTIVE_MODEL, palette.ORTHOGRAPHIC_MODEL, palette.AFFINE_MODEL)
     for image, model, colour in zip(images, models, colours, strict=True):
         for p in to_px(a.uv(model)):
             col, row = int(round(p[0])), int(round(p[1]))
@@ -109,11 +111,12 @@ def test_a_box_reaching_the_camera_is_shown_not_raised() -> None:
     assert np.isnan(m["ortho_rms_px"]) and m["nearest_m"] == pytest.approx(-0.3)
     assert "Cannot compare" in view.readout and "distance_m" in view.readout
     assert "no comparison" in view.metric
-    red = np.all(view.images[0].image_rgb == s2c.WARNING_RGB, axis=2)
+    red = np.all(view.images[0].image_rgb == palette.WARNING_ON_DARK, axis=2)
     assert red.any(), "the warning is written on the images"
     for plot in view.plots:  # the depth sweep keeps only the settings in front of the camera
         assert all(np.isfinite(values).all() for _, values in plot.series)
-    assert "2c-projection" in LESSON.id and len(loop.trace()) == 1
+    rows = [line for line in loop.csv().splitlines() if not line.startswith("#")]
+    assert len(rows) == 2  # the header and the one setting: recorded, not raised
 
 
 def test_bad_values_are_refused_with_the_range() -> None:

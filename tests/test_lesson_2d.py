@@ -7,7 +7,7 @@ import pytest
 
 from app.core import geometry as geo
 from app.course.lesson import ParamError, get_lesson
-from lessons import s2d_features as lesson_module
+from lessons.s2d_features.scene import shot, take
 
 LESSON = get_lesson("2d-features")
 
@@ -27,7 +27,7 @@ def test_pose_sliders_are_live_numbers() -> None:
 def test_the_pose_is_the_sliders() -> None:
     loop = LESSON.build(_params(x=0.01, y=-0.02, z=0.7, rx=10.0, ry=-5.0, rz=30.0))
     expected = geo.pose_from_xyz_deg((0.01, -0.02, 0.7, 10.0, -5.0, 30.0))
-    np.testing.assert_allclose(lesson_module.shot(loop).T_cam_target, expected, atol=1e-15)
+    np.testing.assert_allclose(shot(loop).T_cam_target, expected, atol=1e-15)
 
 
 def test_view_shows_image_table_and_scene() -> None:
@@ -50,9 +50,9 @@ def test_view_shows_image_table_and_scene() -> None:
 def test_live_depth_change_scales_the_area() -> None:
     params = _params(rx=0.0, ry=0.0, rz=0.0, z=0.6)
     loop = LESSON.build(params)
-    area_near = lesson_module.shot(loop).measured.area
+    area_near = shot(loop).measured.area
     LESSON.configure(loop, {**params, "z": 1.2})
-    area_far = lesson_module.shot(loop).measured.area
+    area_far = shot(loop).measured.area
     assert area_near / area_far == pytest.approx(4.0, rel=2e-3)
 
 
@@ -82,11 +82,11 @@ def test_sweep_moves_the_target_and_records_a_deterministic_csv() -> None:
 
 def test_the_still_view_is_cached_until_a_parameter_changes() -> None:
     loop = LESSON.build(LESSON.defaults())
-    first = lesson_module.shot(loop)
+    first = shot(loop)
     loop.step()
-    assert lesson_module.shot(loop) is first
+    assert shot(loop) is first
     LESSON.configure(loop, {**LESSON.defaults(), "supersample": 2})
-    assert lesson_module.shot(loop) is not first
+    assert shot(loop) is not first
 
 
 def test_bad_values_are_refused_with_the_range() -> None:
@@ -128,8 +128,8 @@ def test_guided_steps_are_reachable() -> None:
 
 def test_what_the_steps_promise_happens() -> None:
     """The numbers the steps point at: rz turns alpha12 by the same angle, keeps d12."""
-    base = lesson_module.take(geo.pose_from_xyz_deg((0, 0, 0.6, 0, 0, 10)))
-    turned = lesson_module.take(geo.pose_from_xyz_deg((0, 0, 0.6, 0, 0, 100)))
+    base = take(geo.pose_from_xyz_deg((0, 0, 0.6, 0, 0, 10)))
+    turned = take(geo.pose_from_xyz_deg((0, 0, 0.6, 0, 0, 100)))
     a0, a1 = base.measured, turned.measured
     assert np.degrees(a1.orientation - a0.orientation) == pytest.approx(90.0, abs=0.05)
     assert a1.distance == pytest.approx(a0.distance, abs=0.1)

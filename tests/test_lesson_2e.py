@@ -5,9 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.calibration.calibrate import DISTORTION_MODELS, HAND_EYE_METHODS
+from app.calibration.choices import Distortion, HandEyeMethod
+from app.calibration.workcell import DEFAULT_SETTING
 from app.core.camera import Intrinsics
 from app.course.lesson import ParamError, get_lesson
-from lessons.s2e_configurations import HOLD_S, MOVE_S, arm_q, calibrations, tour_position
+from app.world.configurations import CONFIGURATIONS
+from lessons.s2e_configurations.choices import Configuration
+from lessons.s2e_configurations.motion import HOLD_S, MOVE_S, arm_q, calibrations, tour_position
 
 LESSON = get_lesson("2e-configurations")
 
@@ -124,3 +129,13 @@ def test_errors_chain_as_the_step_says() -> None:
     chained = calibrations(LESSON.build(LESSON.resolve(base))).hand_eye.errors
     direct = calibrations(LESSON.build(LESSON.resolve({**base, "pnp_intrinsics": "true"})))
     assert chained[0] > 5 * direct.hand_eye.errors[0]
+
+
+def test_the_choices_are_the_keys_the_workcell_takes() -> None:
+    """The lesson's enums name exactly what app.calibration and app.world accept."""
+    assert tuple(Configuration) == CONFIGURATIONS
+    assert tuple(Distortion) == tuple(DISTORTION_MODELS)
+    assert tuple(HandEyeMethod) == tuple(HAND_EYE_METHODS)
+    defaults = LESSON.defaults()
+    assert {k: defaults[k] for k in DEFAULT_SETTING} == DEFAULT_SETTING
+    assert LESSON.resolve(texts={"motion_set": "one axis"})["motion_set"] == "one axis"
