@@ -11,6 +11,10 @@ import pytest
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
 from app.course.lesson import ParamError, get_lesson
+from app.course.runs import architectures as runs
+from app.course.runs.architectures import Structure, Task
+from app.course.views import architectures as views
+from app.course.views.architectures import Diagram
 from app.robot.joint_servo import panda_joint_plant
 from app.sim.architectures import (
     ArchitectureRun,
@@ -19,7 +23,7 @@ from app.sim.architectures import (
     RunSettings,
     resolve_min_norm,
 )
-from lessons import s3_architectures as s3
+from lessons.s3_architectures.loop import run_headless
 from tools import diagrams
 
 LESSON = get_lesson("3-architectures")
@@ -83,14 +87,14 @@ def test_image_rate_estimate_is_the_camera_velocity() -> None:
 
 def test_ecl_sees_the_true_distance_and_eol_the_calibrated_one() -> None:
     arm = DynamicPanda()
-    T = geo.look_at(s3.FIXED_CAMERA_EYE, s3.FIXED_CAMERA_LOOK_AT)
+    T = geo.look_at(runs.FIXED_CAMERA_EYE, runs.FIXED_CAMERA_LOOK_AT)
     wrong = geo.make_pose(geo.rotation_xyz(0.01, -0.02, 0.015), [0.01, 0.02, -0.005]) @ T
     cam = Camera(Intrinsics())
-    ecl = PointTask(s3.S_WORLD, cam, T, wrong, "ECL").sense(arm)
-    eol = PointTask(s3.S_WORLD, cam, T, wrong, "EOL").sense(arm)
-    true = 1e3 * np.linalg.norm(arm.P_world() - s3.S_WORLD)
+    ecl = PointTask(runs.S_WORLD, cam, T, wrong, "ECL").sense(arm)
+    eol = PointTask(runs.S_WORLD, cam, T, wrong, "EOL").sense(arm)
+    true = 1e3 * np.linalg.norm(arm.P_world() - runs.S_WORLD)
     assert ecl.norm == pytest.approx(true, rel=1e-12) and ecl.true_error_mm == pytest.approx(true)
-    S_hat = wrong @ geo.inverse(T) @ np.r_[s3.S_WORLD, 1.0]
+    S_hat = wrong @ geo.inverse(T) @ np.r_[runs.S_WORLD, 1.0]
     assert eol.norm == pytest.approx(1e3 * np.linalg.norm(arm.P_world() - S_hat[:3]), rel=1e-12)
 
 
@@ -129,9 +133,9 @@ def test_live_hand_eye_error_reaches_the_point_task() -> None:
     params = LESSON.resolve({"task": "point"})
     loop = LESSON.build(params)
     task = loop.state["run"].task
-    assert s3.eol_offset_mm(task) < 1e-9
+    assert runs.eol_offset_mm(task) < 1e-9
     LESSON.configure(loop, {**params, "hand_eye_error_mm": 20.0})
-    assert s3.eol_offset_mm(task) == pytest.approx(20.0, rel=1e-12)  # pure translation
+    assert runs.eol_offset_mm(task) == pytest.approx(20.0, rel=1e-12)  # pure translation
 
 
 def test_direct_and_look_and_move_start_with_the_same_torque() -> None:
@@ -147,7 +151,7 @@ def test_direct_and_look_and_move_start_with_the_same_torque() -> None:
 
 
 def test_a_diverging_run_is_shown_not_raised() -> None:
-    loop = s3.run_headless(task="ibvs", structure="direct", gain=5.0)
+    loop = run_headless(task="ibvs", structure="direct", gain=5.0)
     assert loop.stopped and not loop.converged
     view = loop.view()
     assert view.images[1].image_rgb.shape == (480, 640, 3)
@@ -169,26 +173,41 @@ def test_every_view_is_consistent() -> None:
 
 def test_diagram_follows_the_two_questions() -> None:
     expect = {
-        ("ibvs", "look-and-move"): "fig4",
-        ("ibvs", "direct"): "fig6",
-        ("point", "look-and-move"): "fig3",
-        ("point", "direct"): "fig5",
+        (Task.IBVS, Structure.LOOK_AND_MOVE): Diagram.FIG4,
+        (Task.IBVS, Structure.DIRECT): Diagram.FIG6,
+        (Task.POINT, Structure.LOOK_AND_MOVE): Diagram.FIG3,
+        (Task.POINT, Structure.DIRECT): Diagram.FIG5,
     }
     for (task, structure), fig in expect.items():
         params = LESSON.resolve({"task": task, "structure": structure})
-        assert s3.current_diagram(params) == fig
-    assert s3.current_diagram(LESSON.resolve({"diagram": "fig5"})) == "fig5"
+        assert views.current_diagram(params) is fig
+    assert views.current_diagram(LESSON.resolve({"diagram": "fig5"})) is Diagram.FIG5
+    assert views.current_diagram(LESSON.resolve({"task": "joint-step"})) is Diagram.JOINT_LOOP
+
+
+def test_choices_are_enums_with_the_keys_the_cli_takes() -> None:
+    keys = {
+        "task": ("ibvs", "point", "joint-step"),
+        "structure": ("look-and-move", "direct"),
+        "endpoint": ("EOL", "ECL"),
+        "diagram": ("current", "fig3", "fig4", "fig5", "fig6", "joint-loop"),
+    }
+    for name, values in keys.items():
+        param = LESSON.param(name)
+        assert param.choice_type is not None and param.choice_values == values, name
+    params = LESSON.resolve(texts={"task": "point", "structure": "direct", "endpoint": "ECL"})
+    assert params["task"] is Task.POINT and params["structure"] is Structure.DIRECT
 
 
 def test_committed_diagrams_are_what_the_script_draws(tmp_path) -> None:
     written = diagrams.draw_all(tmp_path)
-    assert {p.name for p in written} == set(s3.DIAGRAMS.values())
-    for key, name in s3.DIAGRAMS.items():
-        committed = cv2.imread(str(s3.ASSETS / name))
+    assert {p.name for p in written} == set(views.DIAGRAM_FILES.values())
+    for key, name in views.DIAGRAM_FILES.items():
+        committed = cv2.imread(str(views.ASSETS / name))
         fresh = cv2.imread(str(tmp_path / name))
         assert committed is not None, f"assets/{name} is missing: run python -m tools.diagrams"
         np.testing.assert_array_equal(committed, fresh, err_msg=name)
-        rgb = s3.diagram_rgb(key)
+        rgb = views.diagram_rgb(key)
         np.testing.assert_array_equal(rgb, committed[:, :, ::-1])
 
 
@@ -227,8 +246,8 @@ def test_guided_steps_are_reachable() -> None:
 
 
 def test_a_run_is_deterministic() -> None:
-    a = s3.run_headless(task="ibvs", max_time_s=1.0)
-    b = s3.run_headless(task="ibvs", max_time_s=1.0)
+    a = run_headless(task="ibvs", max_time_s=1.0)
+    b = run_headless(task="ibvs", max_time_s=1.0)
     assert a.csv() == b.csv()
     assert isinstance(a.state["run"], ArchitectureRun)
     plant = panda_joint_plant(a.state["run"].arm.model, a.state["run"].arm.home)

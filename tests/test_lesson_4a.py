@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.control.endpoint import Endpoint
 from app.course.lesson import ParamError, get_lesson
-from lessons import s4a1_point_to_point as s4p
-from lessons import s4a2_point_to_line as s4l
+from app.course.runs.point_to_line import Points
+from app.course.runs.point_to_point import CameraMount, Screw
 
 P2P = get_lesson("4a-point-to-point")
 P2L = get_lesson("4a-point-to-line")
@@ -44,6 +45,26 @@ def test_parameters_are_declared_and_checked() -> None:
         P2P.resolve(texts={"camera": "stereo"})
 
 
+def test_choices_are_enums_with_the_keys_the_cli_takes() -> None:
+    assert P2P.param("camera").choice_values == ("fixed", "eye-in-hand")
+    assert P2P.param("screw").choice_values == ("3-DOF", "full screw")
+    for lesson in (P2P, P2L):
+        assert lesson.param("endpoint").choice_values == ("EOL", "ECL")
+    params = P2P.resolve(texts={"camera": "eye-in-hand", "screw": "full screw"})
+    assert params["camera"] is CameraMount.EYE_IN_HAND and params["screw"] is Screw.FULL
+    # The points are chosen by a short key; the browser shows the label with the equations.
+    points = P2L.param("points")
+    assert points.choice_values == ("one", "two")
+    assert [points.choice_label(v) for v in points.choice_values] == [
+        "one point (29)",
+        "two points (30)-(31)",
+    ]
+    assert P2L.resolve(texts={"points": "two"})["points"] is Points.TWO
+    assert points.choice_from_label("two points (30)-(31)") is Points.TWO
+    with pytest.raises(ParamError, match=r"expected one of one \| two"):
+        P2L.resolve(texts={"points": "one point (29)"})
+
+
 def test_a_live_gain_change_acts_on_the_running_loop() -> None:
     params = P2P.resolve({})
     a, b = P2P.build(params), P2P.build(params)
@@ -66,8 +87,8 @@ def test_a_live_kinematic_error_moves_the_believed_tool_point() -> None:
     assert "the arm the controller believes" in [line.name for line in loop.view().lines]
 
 
-@pytest.mark.parametrize("camera", s4p.CAMERAS)
-@pytest.mark.parametrize("endpoint", s4p.ENDPOINTS)
+@pytest.mark.parametrize("camera", CameraMount)
+@pytest.mark.parametrize("endpoint", Endpoint)
 def test_every_configuration_draws(camera, endpoint) -> None:
     loop = P2P.build(
         P2P.resolve(
@@ -125,7 +146,7 @@ def test_point_to_point_steps_followed_as_written() -> None:
     loop = play(P2P, p)
     assert steps[5].done(loop, P2P.resolve(p))
     p["endpoint"] = "ECL"
-    for camera in s4p.CAMERAS:
+    for camera in CameraMount:
         p["camera"] = camera
         loop = play(P2P, p)
         assert steps[6].done(loop, P2P.resolve(p)), camera
@@ -147,7 +168,7 @@ def test_point_to_line_steps_followed_as_written() -> None:
 
     loop = play(P2L, p, until(steps[1]))
     assert steps[1].done(loop, P2L.resolve(p))
-    p.update(slide_mm_s=0.0, points=s4l.POINTS[1])
+    p.update(slide_mm_s=0.0, points=Points.TWO)
     loop = play(P2L, p)
     assert steps[2].done(loop, P2L.resolve(p))
     p["spin_deg_s"] = 30.0
@@ -167,7 +188,7 @@ def test_point_to_line_steps_followed_as_written() -> None:
 
 
 def test_the_readout_shows_the_rank_of_the_constraint() -> None:
-    for points, rank in zip(s4l.POINTS, (2, 4), strict=True):
+    for points, rank in zip(Points, (2, 4), strict=True):
         loop = P2L.build(P2L.resolve({"points": points}))
         loop.step()
         assert f"rank {rank}" in loop.view().readout
