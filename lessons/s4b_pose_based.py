@@ -16,11 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from app.core import geometry as geo
-from app.course.lesson import Check, CheckResult, Equation, Lesson, Step, resolve_params
+from app.course.lesson import Check, CheckResult, Claim, Equation, Lesson, Step, resolve_params
 from app.course.runs import ibvs as ibvs_run
 from app.course.runs.pbvs import PARAMS, STARTS, build, configure
 from app.course.views.pose import PoseView
-from app.sim.pose_loop import ECL, PoseScene, chord_deviation
+from app.sim.pose_loop import PoseScene, Setup, chord_deviation
 
 ID = "4b-pose-based"
 
@@ -131,7 +131,7 @@ STEPS = (
         "controller's error goes to zero; the true error does not.",
         "Set hand_eye_error_deg = 2 and hand_eye_error_mm = 5, and play to the end.",
         lambda loop, p: (
-            p["setup"] != ECL
+            p["setup"] != Setup.FIXED_ECL
             and p["hand_eye_error_deg"] >= 1.0
             and loop.converged
             and _true_mm(loop) > 1.0
@@ -146,7 +146,7 @@ STEPS = (
         "ECL with the same error.",
         "Set setup = fixed ECL, hand_eye_error_deg = 2, and play: the true error ends at zero.",
         lambda loop, p: (
-            p["setup"] == ECL
+            p["setup"] == Setup.FIXED_ECL
             and p["hand_eye_error_deg"] >= 1.0
             and loop.converged
             and _true_mm(loop) < 0.6
@@ -179,7 +179,9 @@ STEPS = (
 
 # --- checks ----------------------------------------------------------------------------------
 
+CONVERGED_MM = 0.5  # the true position error at the end of a converged run
 STRAIGHT_MM = 0.01  # PBVS: the end-effector's path within 10 micrometres of its chord
+PANDA_STRAIGHT_MM = 0.5  # ... on the Panda (its joint loop integrates joint rates every 2 ms)
 CURVED_MM = 10.0  # IBVS's end-effector path strays farther than this from its chord
 
 
@@ -195,39 +197,34 @@ def check_straight() -> CheckResult:
     m = pbvs.metrics()
     trace, T_world_target, T_ee_cam = _ibvs(start=STARTS["image path curves"])
     ibvs_dev = 1e3 * chord_deviation(ibvs_run.ibvs_ee_path(trace, T_world_target, T_ee_cam))
-    ibvs_image = trace.metrics()["image_straightness"]
-    ok = (
-        m["converged"]
-        and m["final_position_error_mm"] < 0.5
-        and m["ee_path_deviation_mm"] < STRAIGHT_MM
-        and trace.metrics()["converged"]
-        and ibvs_dev > CURVED_MM
-        and m["image_straightness"] < ibvs_image
-    )
-    return CheckResult(
-        ok,
+    ibvs = trace.metrics()
+    ibvs_image = ibvs["image_straightness"]
+    return CheckResult.of(
         f"PBVS converged={m['converged']} in {m['samples_to_converge']} samples to "
         f"{m['final_position_error_mm']:.3f} mm / {m['final_rotation_error_deg']:.4f} deg; its "
         f"end-effector path strays {m['ee_path_deviation_mm']:.2e} mm from the chord "
         f"(< {STRAIGHT_MM} mm), IBVS's (5d, same start) {ibvs_dev:.1f} mm (> {CURVED_MM} mm); "
         f"image straightness PBVS {m['image_straightness']:.3f} < IBVS {ibvs_image:.4f}",
+        Claim.holds("pbvs-converged", m["converged"]),
+        Claim.below("pbvs-final-error-mm", m["final_position_error_mm"], CONVERGED_MM),
+        Claim.below("pbvs-path-off-chord-mm", m["ee_path_deviation_mm"], STRAIGHT_MM),
+        Claim.holds("ibvs-converged", ibvs["converged"]),
+        Claim.above("ibvs-path-off-chord-mm", ibvs_dev, CURVED_MM),
+        Claim.below("pbvs-image-straightness", m["image_straightness"], ibvs_image),
     )
 
 
 def check_panda() -> CheckResult:
     m = LESSON.run(robot="panda").metrics()
-    ok = (
-        m["converged"]
-        and m["final_position_error_mm"] < 0.5
-        and m["ee_path_deviation_mm"] < 0.5
-        and not m["joint_limits_hit"]
-    )
-    return CheckResult(
-        ok,
+    return CheckResult.of(
         f"Panda: converged={m['converged']} in {m['samples_to_converge']} samples, true error "
         f"{m['final_position_error_mm']:.3f} mm / {m['final_rotation_error_deg']:.4f} deg, "
         f"path {m['ee_path_deviation_mm']:.3f} mm off its chord (< 0.5 mm), joint limits hit: "
         f"{m['joint_limits_hit']}",
+        Claim.holds("converged", m["converged"]),
+        Claim.below("final-error-mm", m["final_position_error_mm"], CONVERGED_MM),
+        Claim.below("path-off-chord-mm", m["ee_path_deviation_mm"], PANDA_STRAIGHT_MM),
+        Claim.equal("joint-limits-hit", m["joint_limits_hit"], False),
     )
 
 
@@ -235,30 +232,36 @@ def check_leaves_image() -> CheckResult:
     start = "a feature leaves the image"
     pbvs = LESSON.run(robot="ideal", start=start)
     trace, _, _ = _ibvs(start=STARTS[start])
-    ok = "left the image" in pbvs.stop_reason and len(pbvs) > 10 and trace.metrics()["converged"]
-    return CheckResult(
-        ok,
+    ibvs = trace.metrics()
+    return CheckResult.of(
         f"PBVS from {STARTS[start]}: after {len(pbvs)} samples, {pbvs.stop_reason!r}; IBVS "
-        f"(5d): {trace.stop_reason} (retreating to {trace.metrics()['max_depth_m']:.2f} m)",
+        f"(5d): {trace.stop_reason} (retreating to {ibvs['max_depth_m']:.2f} m)",
+        Claim.holds("pbvs-leaves-image", "left the image" in pbvs.stop_reason, pbvs.stop_reason),
+        Claim.above("pbvs-samples", len(pbvs), 10),
+        Claim.holds("ibvs-converged", ibvs["converged"], trace.stop_reason),
     )
 
 
-def predicted_eol_error(setup: str, scene: PoseScene, T_mount_hat: np.ndarray) -> np.ndarray:
+def predicted_eol_error(setup: Setup, scene: PoseScene, T_mount_hat: np.ndarray) -> np.ndarray:
     """Where EOL ends, analytically (perfect intrinsics, no noise, E-hat = I): the true
     ``e_x_e*``. Hand camera: ``X X-hat^-1`` (X = e_x_c); standing camera:
     ``(x_e*)^-1 X X-hat^-1 x_e*`` (X = 0_x_c)."""
     X = scene.T_mount()
     D = X @ geo.inverse(T_mount_hat)
-    if setup.startswith("eye-in-hand"):
+    if setup == Setup.EYE_IN_HAND_EOL:
         return D
     x_star = scene.T_world_ee_star()
     return geo.inverse(x_star) @ D @ x_star
 
 
+ANALYTIC_MM = 0.01  # EOL ends where (32) predicts, to this
+ECL_MM = 1e-3  # ECL ends at the goal, to this
+
+
 def check_calibration() -> CheckResult:
     tight = dict(robot="ideal", tolerance_mm=1e-4, tolerance_deg=1e-5, max_steps=3000)
     levels = (1.0, 2.0, 4.0)  # error = (2 mm, 0.5 deg) times the level
-    eol: dict[str, list[float]] = {"eye-in-hand EOL": [], "fixed EOL": []}
+    eol: dict[Setup, list[float]] = {Setup.EYE_IN_HAND_EOL: [], Setup.FIXED_EOL: []}
     mismatch = 0.0
     for setup in eol:
         for s in levels:
@@ -273,23 +276,29 @@ def check_calibration() -> CheckResult:
             eol[setup].append(m["final_position_error_mm"] if m["converged"] else float("nan"))
     ecl = []
     for s in levels:
-        m = LESSON.run(**tight, setup=ECL, hand_eye_error_mm=2 * s,
+        m = LESSON.run(**tight, setup=Setup.FIXED_ECL, hand_eye_error_mm=2 * s,
                        hand_eye_error_deg=0.5 * s).metrics()  # fmt: skip
         ecl.append(m["final_position_error_mm"] if m["converged"] else float("nan"))
-    grows = all(np.all(np.diff(v) > 0) for v in eol.values())
-    ok = grows and mismatch < 0.01 and max(ecl) < 1e-3
     fmt = ", ".join
-    return CheckResult(
-        ok,
+
+    def rise(values: list[float]) -> float:
+        """The smallest step from one error level to the next."""
+        return float(np.min(np.diff(values)))
+
+    return CheckResult.of(
         "mount error (2 mm, 0.5 deg) x "
         + fmt(f"{s:g}" for s in levels)
         + ": final true error [mm] eye-in-hand EOL "
-        + fmt(f"{v:.3f}" for v in eol["eye-in-hand EOL"])
+        + fmt(f"{v:.3f}" for v in eol[Setup.EYE_IN_HAND_EOL])
         + "; fixed EOL "
-        + fmt(f"{v:.2f}" for v in eol["fixed EOL"])
+        + fmt(f"{v:.2f}" for v in eol[Setup.FIXED_EOL])
         + f" (analytic to {mismatch:.1e} mm); fixed ECL "
         + fmt(f"{v:.1e}" for v in ecl)
         + " (< 1e-3 mm)",
+        Claim.above("hand-eol-grows", rise(eol[Setup.EYE_IN_HAND_EOL]), 0),
+        Claim.above("fixed-eol-grows", rise(eol[Setup.FIXED_EOL]), 0),
+        Claim.below("eol-analytic-mismatch-mm", mismatch, ANALYTIC_MM),
+        Claim.below("ecl-mm", max(ecl), ECL_MM),
     )
 
 

@@ -13,22 +13,43 @@ import numpy as np
 
 from app.core import geometry as geo
 from app.core.camera import Intrinsics
-from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step, get_lesson
+from app.course.lesson import (
+    Check,
+    CheckResult,
+    Choice,
+    Claim,
+    Equation,
+    Lesson,
+    Param,
+    Step,
+    get_lesson,
+)
 from app.course.scene_loop import SceneLoop
 from app.course.view import CameraView, Plot, PointSet, View
 from app.estimation.stereo import triangulate
+from app.imaging.palette import IBVS, INK, PBVS_ECL, PBVS_EOL, PREDICTION, STEREO_ERROR, STEREO_PAIR
 from app.sim.sweep import Sweep, run_sweep
 
 ID = "4d-calibration-sensitivity"
 LAWS = {  # name: (lesson, the parameters that select the law), colour
-    "PBVS EOL": ("4b-pose-based", {"setup": "eye-in-hand EOL"}, (214, 39, 40)),
-    "PBVS ECL": ("4b-pose-based", {"setup": "fixed ECL"}, (44, 160, 44)),
-    "IBVS": ("5d-resolved-rate", {}, (31, 119, 180)),
+    "PBVS EOL": ("4b-pose-based", {"setup": "eye-in-hand EOL"}, PBVS_EOL),
+    "PBVS ECL": ("4b-pose-based", {"setup": "fixed ECL"}, PBVS_ECL),
+    "IBVS": ("5d-resolved-rate", {}, IBVS),
 }
+
+
+class ErrorKind(Choice):
+    """The calibration error a sweep varies."""
+
+    MOUNT_TRANSLATION = "mount translation"
+    MOUNT_ROTATION = "mount rotation"
+    FOCAL_LENGTH = "focal length"
+
+
 ERRORS = {  # error_kind: (the lessons' parameter, unit, what it is)
-    "mount translation": ("hand_eye_error_mm", "mm", "of the believed camera mount"),
-    "mount rotation": ("hand_eye_error_deg", "deg", "of the believed camera mount"),
-    "focal length": ("focal_error", "%", "of the focal length the estimate uses"),
+    ErrorKind.MOUNT_TRANSLATION: ("hand_eye_error_mm", "mm", "of the believed camera mount"),
+    ErrorKind.MOUNT_ROTATION: ("hand_eye_error_deg", "deg", "of the believed camera mount"),
+    ErrorKind.FOCAL_LENGTH: ("focal_error", "%", "of the focal length the estimate uses"),
 }
 EXACT = {  # each run converges to a tight tolerance, so what remains is the law's own bias
     "4b-pose-based": {"robot": "ideal", "tolerance_mm": 0.01, "tolerance_deg": 0.001,
@@ -39,17 +60,19 @@ PRESS_PLAY = "press Play to run the sweep"
 STEREO_ERRORS_DEG = np.linspace(0.0, 1.0, 11)  # orientation errors of the right camera [deg]
 
 PARAMS = (
-    Param("error_kind", "choice", "mount translation", "the calibration error swept: the "
-          "believed camera mount (e_x_c on the hand, 0_x_c for the fixed camera), translation "
-          "or rotation, or the focal length", choices=tuple(ERRORS), live=False),
-    Param("max_error", "float", 30.0, "the largest error of the sweep, in the unit of "
-          "error_kind (mm, deg or %)", "mm | deg | %", 1.0, 50.0, 1.0, live=False),
-    Param("points", "int", 6, "errors on the grid, from 0 to max_error", "", 3, 12, 1,
-          live=False),
-    Param("stereo_distance_m", "float", 1.5, "distance of the point from the stereo rig", "m",
-          0.5, 3.0, 0.05, group="stereo rig"),
-    Param("stereo_baseline_m", "float", 0.3, "distance between the two stereo cameras", "m",
-          0.05, 1.0, 0.05, group="stereo rig"),
+    Param.choice("error_kind", ErrorKind.MOUNT_TRANSLATION, live=False,
+                 help="the calibration error swept: the believed camera mount (e_x_c on the "
+                 "hand, 0_x_c for the fixed camera), translation or rotation, or the focal "
+                 "length"),
+    Param.float("max_error", 30.0, low=1.0, high=50.0, step=1.0, unit="mm | deg | %",
+                live=False, help="the largest error of the sweep, in the unit of error_kind "
+                "(mm, deg or %)"),
+    Param.int("points", 6, low=3, high=12, live=False,
+              help="errors on the grid, from 0 to max_error"),
+    Param.float("stereo_distance_m", 1.5, low=0.5, high=3.0, step=0.05, unit="m",
+                group="stereo rig", help="distance of the point from the stereo rig"),
+    Param.float("stereo_baseline_m", 0.3, low=0.05, high=1.0, step=0.05, unit="m",
+                group="stereo rig", help="distance between the two stereo cameras"),
 )  # fmt: skip
 
 EQUATIONS = (
@@ -162,22 +185,22 @@ def _draw(loop: SceneLoop) -> View:
     T_rig = geo.make_pose(geo.rotation_xyz(-np.pi / 2, 0.0, 0.0), [0.8, -1.0, 0.4])
     intr = Intrinsics()
     cameras = [CameraView(f"stereo {side}", T_rig @ geo.make_pose(t=[s * b / 2, 0, 0]),
-                          intr.fov_y_rad, intr.aspect, (90, 90, 200), scale=0.1)
+                          intr.fov_y_rad, intr.aspect, STEREO_PAIR, scale=0.1)
                for side, s in (("left", -1), ("right", 1))]  # fmt: skip
     P = (T_rig @ np.array([0, 0, D, 1.0]))[:3]
     along = T_rig[:3, 2]
     found = P + np.outer(stereo / 1e3, along)  # the reconstructions lie along the depth
     return View(
         cameras=cameras,
-        points=[PointSet("stereo point", P[None], (20, 20, 20), 0.03),
-                PointSet("reconstructions", found, (214, 39, 40), 0.02)],
+        points=[PointSet("stereo point", P[None], INK, 0.03),
+                PointSet("reconstructions", found, STEREO_ERROR, 0.02)],
         plots=[
             Plot(f"final position error [mm] vs {p['error_kind']} error [{unit}]", x,
                  tuple((n, curves[n], LAWS[n][2]) for n in LAWS), x_label=f"error [{unit}]",
                  y_range=(0.0, float(np.ceil(1.1 * top)))),
             Plot("stereo reconstruction error [mm] vs orientation error [deg]", STEREO_ERRORS_DEG,
-                 (("measured, eq (36)", stereo, (214, 39, 40)),
-                  ("z²δ/b", predicted, (127, 127, 127))), x_label="orientation error [deg]"),
+                 (("measured, eq (36)", stereo, STEREO_ERROR),
+                  ("z²δ/b", predicted, PREDICTION)), x_label="orientation error [deg]"),
         ],
         readout=readout,
         metric=f"sweep {done}/{total} runs" if "sweep" in loop.state else PRESS_PLAY,
@@ -235,7 +258,7 @@ STEPS = (
         "camera at the goal: when e = 0 the camera is at the goal, whatever we believe. Both stay "
         "at zero.",
         "Set error_kind = mount rotation and press Play again: the same picture.",
-        lambda loop, p: p["error_kind"] != "mount translation" and _complete(loop),
+        lambda loop, p: p["error_kind"] != ErrorKind.MOUNT_TRANSLATION and _complete(loop),
     ),
     Step(
         "Stereo amplifies orientation errors",
@@ -249,6 +272,11 @@ STEPS = (
 
 
 # --- checks --------------------------------------------------------------------------------
+FLAT_MM = 0.1  # ECL and IBVS end closer than this to the goal, whatever the error
+EOL_SHARE = 0.8  # EOL's final error at the largest mount error: at least this share of it
+AMPLIFIED = 3.0  # stereo moves the point at least this many times what one ray does
+
+
 def check_order() -> CheckResult:
     params = LESSON.resolve({"max_error": 20.0, "points": 3})
     results = run_sweep(run_point, specs(params))
@@ -257,23 +285,31 @@ def check_order() -> CheckResult:
               for i, name in enumerate(LAWS)}  # fmt: skip
     eol, ecl, ibvs = curves["PBVS EOL"], curves["PBVS ECL"], curves["IBVS"]
     errors = [float(e) for e in grid(params)]
-    grows = all(b > a for a, b in zip(eol, eol[1:], strict=False)) and eol[-1] > 0.8 * errors[-1]
-    flat = max(ecl + ibvs) < 0.1
     fmt = lambda values: ", ".join(f"{v:.3f}" for v in values)  # noqa: E731
     detail = (f"mount translation errors {fmt(errors)} mm: PBVS EOL ends {fmt(eol)} mm, "
               f"PBVS ECL {fmt(ecl)} mm, IBVS {fmt(ibvs)} mm")  # fmt: skip
-    return CheckResult(grows and flat and all(r["converged"] for r in results), detail)
+    return CheckResult.of(
+        detail,
+        Claim.above("eol-grows", min(b - a for a, b in zip(eol, eol[1:], strict=False)), 0),
+        Claim.above("eol-at-largest-error-mm", eol[-1], EOL_SHARE * errors[-1]),
+        Claim.below("ecl-mm", max(ecl), FLAT_MM),
+        Claim.below("ibvs-mm", max(ibvs), FLAT_MM),
+        Claim.equal("runs-converged", sum(r["converged"] for r in results), len(results)),
+    )
 
 
 def check_stereo() -> CheckResult:
     stereo, predicted = stereo_errors(1.5, 0.3)
-    monotone = bool(np.all(np.diff(stereo) > 0))
     small = stereo[1] / predicted[1]  # 0.1 deg: the first-order formula should hold
     one_ray = 1e3 * 1.5 * np.radians(1.0)
-    ok = monotone and abs(small - 1.0) < 0.05 and stereo[-1] > 3.0 * one_ray
-    return CheckResult(ok, f"1.5 m, baseline 0.3 m: error {stereo[1]:.1f} mm at 0.1 deg "
-                           f"(z^2 d / b = {predicted[1]:.1f}), {stereo[-1]:.0f} mm at 1 deg, "
-                           f"{stereo[-1] / one_ray:.1f}x one ray's {one_ray:.0f} mm")  # fmt: skip
+    return CheckResult.of(
+        f"1.5 m, baseline 0.3 m: error {stereo[1]:.1f} mm at 0.1 deg "
+        f"(z^2 d / b = {predicted[1]:.1f}), {stereo[-1]:.0f} mm at 1 deg, "
+        f"{stereo[-1] / one_ray:.1f}x one ray's {one_ray:.0f} mm",
+        Claim.above("error-rises", float(np.min(np.diff(stereo))), 0),
+        Claim.below("first-order-mismatch", abs(small - 1.0), 0.05),
+        Claim.above("amplified-mm", float(stereo[-1]), AMPLIFIED * one_ray),
+    )
 
 
 CHECKS = (
