@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.core import geometry as geo
-from app.course.lesson import Check, CheckResult, Equation, Lesson, Step
+from app.course.lesson import Check, CheckResult, Claim, Equation, Lesson, Step
 from app.course.runs.ibvs import PARAMS, build, configure
 from app.sim.visp_reference import visp_ibvs_4pts
 from app.world.scene import square_target
@@ -175,29 +175,27 @@ def check_straight_paths() -> CheckResult:
     lesson = LESSON
     trace = lesson.run(robot="ideal")
     m = trace.metrics()
-    ok = m["converged"] and m["image_straightness"] > 0.99 and m["path_3d_straightness"] < 0.99
-    return CheckResult(
-        ok,
+    return CheckResult.of(
         f"converged={m['converged']} in {m['samples_to_converge']} samples, "
         f"image straightness {m['image_straightness']:.4f} (> 0.99), camera 3D "
         f"straightness {m['path_3d_straightness']:.4f} (curved, < 0.99)",
+        Claim.holds("converged", m["converged"]),
+        Claim.above("image-straightness", m["image_straightness"], 0.99),
+        Claim.below("camera-path-straightness", m["path_3d_straightness"], 0.99),
     )
 
 
 def check_focal_error() -> CheckResult:
     trace = LESSON.run(robot="ideal", focal_error=0.2, tolerance_px=1e-4)
     m = trace.metrics()
-    ok = (
-        m["converged"]
-        and m["final_position_error_mm"] < 1e-3
-        and m["final_rotation_error_deg"] < 1e-4
-    )
-    return CheckResult(
-        ok,
+    return CheckResult.of(
         f"20% focal error: converged={m['converged']}, final image error "
         f"{m['final_image_error_px']:.2e} px, pose error "
         f"{m['final_position_error_mm']:.2e} mm / "
         f"{m['final_rotation_error_deg']:.2e} deg",
+        Claim.holds("converged", m["converged"]),
+        Claim.below("position-error-mm", m["final_position_error_mm"], 1e-3),
+        Claim.below("rotation-error-deg", m["final_rotation_error_deg"], 1e-4),
     )
 
 
@@ -213,22 +211,19 @@ def check_retreat() -> CheckResult:
     cur = LESSON.run(robot="ideal", start="0,0,0.75,0,0,170", goal=goal).metrics()
     mean = LESSON.run(robot="ideal", start="0,0,0.75,0,0,170", goal=goal, jacobian="mean")
     mm = mean.metrics()
-    ok = (
-        depth_180 > 3 * 0.75
-        and rot < 1e-6  # deg
-        and backs_off
-        and cur["converged"]
-        and cur["max_depth_m"] > 3 * 0.75
-        and mm["converged"]
-        and mm["max_depth_m"] < 0.7508
-    )
-    return CheckResult(
-        ok,
+    return CheckResult.of(
         f"180 deg, current J: pure retreat (turned {rot:.1e} deg, Tz < 0: "
         f"{backs_off}) to depth {depth_180:.1f} m, then: {half.stop_reason}; "
         f"170 deg: current J backs off to {cur['max_depth_m']:.2f} m, mean J "
         f"turns in place (max depth {mm['max_depth_m']:.4f} m, "
         f"converged={mm['converged']})",
+        Claim.above("180-retreat-depth-m", depth_180, 3 * 0.75),
+        Claim.below("180-turned-deg", rot, 1e-6),
+        Claim.holds("180-backs-off", backs_off),
+        Claim.holds("170-current-converges", cur["converged"]),
+        Claim.above("170-current-max-depth-m", cur["max_depth_m"], 3 * 0.75),
+        Claim.holds("170-mean-converges", mm["converged"]),
+        Claim.below("170-mean-max-depth-m", mm["max_depth_m"], 0.7508),
     )
 
 
@@ -237,10 +232,10 @@ def check_visp() -> CheckResult:
     sq = normalised_sq_error(trace)
     below = np.flatnonzero(sq < 1e-4)
     it = int(below[0]) if below.size else None
-    return CheckResult(
-        it == VISP_ITERATIONS,
+    return CheckResult.of(
         f"first sample with ||s - s*||^2 < 1e-4: {it} "
         f"(ViSP's tutorial-ibvs-4pts: {VISP_ITERATIONS})",
+        Claim.equal("iterations", it, VISP_ITERATIONS),
     )
 
 
@@ -255,26 +250,29 @@ def check_reference() -> CheckResult:
         dt=0.04,
         steps=n,
     )
-    dpose = float(np.abs(trace.T_cam_target - ref["cMo"]).max())
-    dvel = float(np.abs(trace.velocity_cam - ref["v"]).max())
-    ok = len(trace) == n and dpose < 1e-9 and dvel < 1e-9
-    return CheckResult(
-        ok,
+    m = min(len(trace), n)  # a run that stops early is compared over its samples
+    dpose = float(np.abs(trace.T_cam_target[:m] - ref["cMo"][:m]).max())
+    dvel = float(np.abs(trace.velocity_cam[:m] - ref["v"][:m]).max())
+    return CheckResult.of(
         f"{len(trace)} samples vs an independent ViSP-style loop: max pose "
         f"difference {dpose:.1e}, max velocity difference {dvel:.1e}",
+        Claim.equal("samples", len(trace), n),
+        Claim.below("pose-diff", dpose, 1e-9),
+        Claim.below("velocity-diff", dvel, 1e-9),
     )
 
 
 def check_panda() -> CheckResult:
     trace = LESSON.run(robot="panda", **_visp_params(), tolerance_px=0.01)
     m = trace.metrics()
-    ok = m["converged"] and m["final_position_error_mm"] < 0.05 and not m["joint_limits_hit"]
-    return CheckResult(
-        ok,
+    return CheckResult.of(
         f"Panda: converged={m['converged']} in {m['samples_to_converge']} "
         f"samples, pose error {m['final_position_error_mm']:.3f} mm / "
         f"{m['final_rotation_error_deg']:.4f} deg, joint limits hit: "
         f"{m['joint_limits_hit']}",
+        Claim.holds("converged", m["converged"]),
+        Claim.below("position-error-mm", m["final_position_error_mm"], 0.05),
+        Claim.holds("no-joint-limit-hit", not m["joint_limits_hit"]),
     )
 
 

@@ -13,17 +13,31 @@ Image-plane coordinates (u, v) are metres (focal ``lambda``); pixels only in the
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
-from app.control import stereo as sv
 from app.core import geometry as geo
-from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, ParamError, Step
+from app.course.lesson import (
+    Check,
+    CheckResult,
+    Choice,
+    Claim,
+    Equation,
+    Lesson,
+    Param,
+    ParamError,
+    Step,
+)
 from app.course.scene_loop import SceneLoop
 from app.course.view import SCREW_COLUMNS, Frame, Plot, PointSet, Polyline, View, markdown_matrix
 from app.course.views.stereo import rig_views
-from app.estimation.stereo import triangulate_rig
-from app.imaging.marks import draw_image_line, draw_marks
+from app.course.views.stereo_images import point_goal_image
+from app.imaging import palette
+from app.sim.stereo_point_loop import (
+    StereoPointServo,
+    epipolar_residual,
+    image_points,
+    stacked_jacobian,
+)
 from app.world.stereo_rig import StereoRig
 
 ID = "5e-stereo-point"
@@ -33,15 +47,24 @@ BASELINE_M = 0.4
 START = np.array([0.42, 0.12, 0.55])  # [m] the tool point's start
 TOLERANCE_M = 1e-4  # converged when the 3D error is below 0.1 mm
 TRAIL = 300
-FEATURES = {"all 4": [0, 1, 2, 3], "drop one v": [0, 1, 2]}  # rows of [u1, v1, u2, v2]
-GOAL_RED, CURRENT_GREEN, EPI_BLUE = (220, 40, 40), (20, 160, 60), (60, 90, 230)
+
+
+class Features(Choice):
+    """The image coordinates the law uses."""
+
+    ALL_4 = "all 4"
+    DROP_ONE_V = "drop one v"
+
+
+FEATURE_ROWS = {Features.ALL_4: [0, 1, 2, 3], Features.DROP_ONE_V: [0, 1, 2]}  # of [u1, v1, u2, v2]
 
 PARAMS = (
-    Param("features", "choice", "all 4", "the image coordinates the law uses: u1, v1, u2, v2 "
-          "or only u1, v1, u2 (camera 2's v dropped)", choices=tuple(FEATURES)),
-    Param("gain", "float", 2.0, "the gain K of u = K J^+ (f_d - f)", "1/s", 0.1, 10.0, 0.1),
-    *(Param(f"goal_{a}", "float", d, f"the goal point's {a} in the base", "m", lo, hi, 0.01,
-            live=False, group="goal point")
+    Param.choice("features", Features.ALL_4, help="the image coordinates the law uses: u1, v1, "
+                 "u2, v2 or only u1, v1, u2 (camera 2's v dropped)"),
+    Param.float("gain", 2.0, low=0.1, high=10.0, step=0.1, unit="1/s",
+                help="the gain K of u = K J^+ (f_d - f)"),
+    *(Param.float(f"goal_{a}", d, low=lo, high=hi, step=0.01, unit="m",
+                  help=f"the goal point's {a} in the base", live=False, group="goal point")
       for a, d, lo, hi in (("x", 0.55, 0.3, 0.8), ("y", -0.08, -0.3, 0.3),
                            ("z", 0.38, 0.2, 0.7))),
 )  # fmt: skip
@@ -60,95 +83,31 @@ EQUATIONS = (
 )  # fmt: skip
 
 
-# --- the model -------------------------------------------------------------------------------
+# --- the scene and the loop ------------------------------------------------------------------
 def make_rig() -> StereoRig:
     return StereoRig.verging(RIG_CENTRE, LOOKS_AT, BASELINE_M)
 
 
-def image_points(rig: StereoRig, P_world: np.ndarray) -> np.ndarray:
-    """f = [u1, v1, u2, v2] [m]: the point's true image-plane coordinates in both cameras."""
-    return np.concatenate([cam.believed_uv(cam.measure(P_world[None])[0]) for cam in rig.cameras])
-
-
-def stacked_jacobian(rig: StereoRig, P_world: np.ndarray) -> np.ndarray:
-    """The 4x6 Jacobian of V-E-1, (47) stacked: f_dot = J r_dot, r_dot the tool's screw in
-    the base frame (:func:`app.control.stereo.stacked_point_jacobian` with F the base).
-
-    Depths come from the triangulated point (36), in the believed cameras.
-    """
-    px = rig.measure(P_world[None])
-    P_est = triangulate_rig(rig, px).points_a[0]
-    return sv.stacked_point_jacobian(
-        [cam.believed_uv(q[0]) for cam, q in zip(rig.cameras, px, strict=True)],
-        [geo.transform_points(cam.T_cam_world_believed, P_est[None])[0, 2] for cam in rig.cameras],
-        [cam.intrinsics_believed.focal_m for cam in rig.cameras],
-        [cam.T_cam_world_believed for cam in rig.cameras],
-    )
-
-
-def epipolar_residual(rig: StereoRig, f: np.ndarray) -> float:
-    """x2^T E x1 for the pair f = [u1, v1, u2, v2] [m], x_i = [u_i/lambda, v_i/lambda, 1]
-    [m, as t]: zero exactly when the two rays meet."""
-    x1 = np.append(f[:2] / rig[0].intrinsics.focal_m, 1.0)
-    x2 = np.append(f[2:] / rig[1].intrinsics.focal_m, 1.0)
-    return float(x2 @ rig.essential() @ x1)
-
-
-def control(rig: StereoRig, P_world, f_goal, gain: float, features: str) -> np.ndarray:
-    """V-E: the point's velocity [m/s] u = K J^+ (f_d - f) on the chosen rows of J (4x3)."""
-    rows = FEATURES[features]
-    J3 = stacked_jacobian(rig, P_world)[:, :3][rows]
-    e = (f_goal - image_points(rig, P_world))[rows]
-    return gain * np.linalg.pinv(J3) @ e
-
-
-# --- the loop --------------------------------------------------------------------------------
 def _goal(params) -> np.ndarray:
     return np.array([params["goal_x"], params["goal_y"], params["goal_z"]], dtype=float)
 
 
 def _advance(loop: SceneLoop, dt: float) -> None:
-    rig, P = loop.state["rig"], loop.state["P"]
-    if not np.all(np.isfinite(image_points(rig, P))):
-        loop.stop("the point left a camera's image")
-        return
-    u = control(rig, P, loop.state["f_goal"], loop.params["gain"], loop.params["features"])
-    loop.state["P"] = P = P + dt * u
-    f = image_points(rig, P)
-    err = float(np.linalg.norm(P - loop.state["goal"]))
-    loop.record(x=P[0], y=P[1], z=P[2], error_3d_m=err,
-                epipolar=epipolar_residual(rig, f) if np.all(np.isfinite(f)) else np.nan,
-                error_image_m=float(np.linalg.norm(loop.state["f_goal"] - f)))  # fmt: skip
-    if err < TOLERANCE_M:
-        loop.stop("converged")
-
-
-def _image(rig: StereoRig, i: int, f_now, f_goal, trail_world) -> np.ndarray:
-    """Camera i's picture: the goal (red ring), the point (green dot), its trail, and in
-    camera 2 the epipolar line of camera 1's measurement (blue)."""
-    cam = rig[i]
-    w, h = cam.intrinsics.resolution_px
-    img = np.full((h, w, 3), 245, np.uint8)
-    if i == 1 and np.all(np.isfinite(f_now[:2])):
-        q1 = rig[0].intrinsics.image_to_px(f_now[:2])
-        draw_image_line(img, rig.fundamental() @ np.append(q1, 1.0), EPI_BLUE)
-    if len(trail_world) > 1:
-        px = cam.measure(trail_world)
-        px = px[np.all(np.isfinite(px), axis=1)]
-        if len(px) > 1:
-            cv2.polylines(img, [np.round(px).astype(np.int32)], False, (120, 200, 140), 1)
-    q = slice(2 * i, 2 * i + 2)
-    draw_marks(img, cam.intrinsics.image_to_px(f_goal[q])[None], GOAL_RED, "ring", 8.0)
-    draw_marks(img, cam.intrinsics.image_to_px(f_now[q])[None], CURRENT_GREEN, "dot", 5.0)
-    return img
+    row, stop = loop.state["servo"].step(dt, loop.params["gain"],
+                                         FEATURE_ROWS[loop.params["features"]])  # fmt: skip
+    if row is not None:
+        loop.record(**row)
+    if stop is not None:
+        loop.stop(stop)
 
 
 def _draw(loop: SceneLoop) -> View:
-    rig, P, goal = loop.state["rig"], loop.state["P"], loop.state["goal"]
-    f, f_goal = image_points(rig, P), loop.state["f_goal"]
+    servo = loop.state["servo"]
+    rig, P, goal = servo.rig, servo.P, servo.goal
+    f, f_goal = image_points(rig, P), servo.f_goal
     trail = np.array([[r["x"], r["y"], r["z"]] for r in loop.rows[-TRAIL:]]).reshape(-1, 3)
-    trail = np.vstack([loop.state["start"][None], trail])
-    images = [_image(rig, i, f, f_goal, trail) for i in range(2)]
+    trail = np.vstack([servo.start[None], trail])
+    images = [point_goal_image(rig, i, f, f_goal, trail) for i in range(2)]
     frusta, panels = rig_views(
         rig,
         images,
@@ -161,13 +120,13 @@ def _draw(loop: SceneLoop) -> View:
     if np.all(np.isfinite(f)):
         J6 = stacked_jacobian(rig, P)
         s6 = np.linalg.svd(J6, compute_uv=False)
-        s3 = np.linalg.svd(J6[:, :3][FEATURES[loop.params["features"]]], compute_uv=False)
+        s3 = np.linalg.svd(J6[:, :3][FEATURE_ROWS[loop.params["features"]]], compute_uv=False)
         fmt = lambda s: ", ".join(f"{x:.3e}" for x in s)  # noqa: E731
         readout = (
             f"**the stacked Jacobian** (47 stacked), 4x6, base frame [u, v in m]:\n\n"
             f"{markdown_matrix(J6, 4, SCREW_COLUMNS)}\n\n"
             f"singular values: {fmt(s6)} — rank {int(np.sum(s6 > 1e-9 * s6[0]))}\n\n"
-            f"the law's {'4' if loop.params['features'] == 'all 4' else '3'}x3 translation "
+            f"the law's {'4' if loop.params['features'] == Features.ALL_4 else '3'}x3 translation "
             f"block: singular values {fmt(s3)}\n\n"
             f"**epipolar residual** x2ᵀ E x1 of the measured pair: "
             f"{epipolar_residual(rig, f):+.2e}\n\n"
@@ -188,9 +147,9 @@ def _draw(loop: SceneLoop) -> View:
     return View(
         frames=[Frame("base", np.eye(4), 0.2, "0")],
         cameras=frusta,
-        points=[PointSet("tool point", P[None], CURRENT_GREEN, 0.02),
-                PointSet("goal point", goal[None], GOAL_RED, 0.02)],
-        lines=[Polyline("trail", trail, CURRENT_GREEN)] if len(trail) > 1 else [],
+        points=[PointSet("tool point", P[None], palette.TOOL_POINTS[0], 0.02),
+                PointSet("goal point", goal[None], palette.TOOL_GOAL, 0.02)],
+        lines=[Polyline("trail", trail, palette.TOOL_POINTS[0])] if len(trail) > 1 else [],
         images=panels,
         plots=plots,
         readout=readout,
@@ -199,13 +158,11 @@ def _draw(loop: SceneLoop) -> View:
 
 
 def build(params) -> SceneLoop:
-    rig = make_rig()
-    goal = _goal(params)
-    f_goal = image_points(rig, goal)
-    if not np.all(np.isfinite(f_goal)):
-        raise ParamError(f"the goal point {goal.tolist()} m is outside a camera's image")
+    servo = StereoPointServo(make_rig(), START, _goal(params), TOLERANCE_M)
+    if not np.all(np.isfinite(servo.f_goal)):
+        raise ParamError(f"the goal point {servo.goal.tolist()} m is outside a camera's image")
     loop = SceneLoop(params, _draw, _advance, run_steps=300)
-    loop.state.update(rig=rig, P=START.copy(), start=START.copy(), goal=goal, f_goal=f_goal)
+    loop.state["servo"] = servo
     return loop
 
 
@@ -223,7 +180,7 @@ STEPS = (
         "fourth is at rounding level — **rank 3**.",
         "Press Play with features = all 4 and watch the point reach the red ring in both "
         "images (the 3D error falls below 0.1 mm).",
-        lambda loop, p: p["features"] == "all 4" and loop.converged,
+        lambda loop, p: p["features"] == Features.ALL_4 and loop.converged,
     ),
     Step(
         "The epipolar line",
@@ -240,7 +197,7 @@ STEPS = (
         "Since v2 follows from u1, v1, u2, a 3x3 law on those three alone is square and "
         "invertible, and drives the point to the same goal.",
         "Set features = drop one v and play: the point converges as before.",
-        lambda loop, p: p["features"] == "drop one v" and loop.converged,
+        lambda loop, p: p["features"] == Features.DROP_ONE_V and loop.converged,
     ),
 )
 
@@ -262,9 +219,13 @@ def check_rank() -> CheckResult:
         moved = [geo.transform_points(geo.exp_screw(xi, d), P[None])[0] for d in (h, -h)]
         fd = (image_points(rig, moved[0]) - image_points(rig, moved[1])) / (2 * h)
         worst_fd = max(worst_fd, np.abs(J6 @ xi - fd).max() / np.abs(fd).max())
-    ok = worst_ratio < 1e-10 and min_s3 > 1e-3 and worst_fd < 1e-6
-    return CheckResult(ok, f"20 points: s4/s3 <= {worst_ratio:.1e}, 4x3 block s3/s1 >= "
-                           f"{min_s3:.1e}, J6 vs finite difference {worst_fd:.1e}")  # fmt: skip
+    return CheckResult.of(
+        f"20 points: s4/s3 <= {worst_ratio:.1e}, 4x3 block s3/s1 >= {min_s3:.1e}, J6 vs finite "
+        f"difference {worst_fd:.1e}",
+        Claim.below("rank-3", worst_ratio, 1e-10),
+        Claim.above("translation-block-rank-3", min_s3, 1e-3),
+        Claim.below("finite-difference", worst_fd, 1e-6),
+    )
 
 
 def check_epipolar() -> CheckResult:
@@ -275,25 +236,33 @@ def check_epipolar() -> CheckResult:
                 for _ in range(50))  # fmt: skip
     off = image_points(rig, START) + np.array([0.0, 0.0, 0.0, 1e-4])  # 10 px off in v2
     off_res = abs(epipolar_residual(rig, off))
-    runs = [build(LESSON.resolve({"features": k})).run() for k in FEATURES]
+    runs = [build(LESSON.resolve({"features": k})).run() for k in Features]
     run = max(abs(r["epipolar"]) for loop in runs for r in loop.rows)
-    ok = worst < 1e-12 and run < 1e-12 and off_res > 1e-3
-    return CheckResult(ok, f"50 true pairs |x2ᵀEx1| <= {worst:.1e}, along both runs <= {run:.1e}"
-                           f"; 10 px off in v2: {off_res:.1e}")  # fmt: skip
+    return CheckResult.of(
+        f"50 true pairs |x2ᵀEx1| <= {worst:.1e}, along both runs <= {run:.1e}; 10 px off in "
+        f"v2: {off_res:.1e}",
+        Claim.below("true-pairs", worst, 1e-12),
+        Claim.below("along-the-runs", run, 1e-12),
+        Claim.above("off-the-line", off_res, 1e-3),
+    )
 
 
 def check_converges() -> CheckResult:
-    parts, ok = [], True
-    for features in FEATURES:
+    parts, claims = [], []
+    for features in Features:
         loop = build(LESSON.resolve({"features": features})).run()
         err = loop.rows[-1]["error_3d_m"]
-        ok &= loop.converged and err < TOLERANCE_M
+        key = features.value.replace(" ", "-")
+        claims += [
+            Claim.holds(f"{key}-converged", loop.converged),
+            Claim.below(f"{key}-error-m", err, TOLERANCE_M),
+        ]
         parts.append(f"{features}: {err * 1e3:.4f} mm at t = {loop.t:.2f} s")
-    return CheckResult(ok, "; ".join(parts))
+    return CheckResult.of("; ".join(parts), *claims)
 
 
 CHECKS = (
-    Check("stacked-rank-3", "the stacked 4x6 Jacobian has rank 3 (three singular values at "
+    Check("stacked-rank-3", "the stacked 4x6 Jacobian has rank 3 (its fourth singular value at "
           "rounding level), its 4x3 translation block rank 3", check_rank),
     Check("epipolar", "true projections and the servoed pair satisfy the epipolar constraint",
           check_epipolar),

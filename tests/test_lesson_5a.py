@@ -7,12 +7,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from app.core.features import jacobian_point_motion
-from app.core.jacobian_fields import column_fields, image_grid
+from app.core.jacobian_fields import COLUMN_NAMES, column_fields, image_grid
 from app.course.lesson import ParamError, get_lesson
-from lessons import s5a_image_jacobian as s5a
+from app.imaging import palette
+from lessons.s5a_image_jacobian import model, view
 
 LESSON = get_lesson("5a-image-jacobian")
-LAM = s5a.INTRINSICS.focal_m
+LAM = model.INTRINSICS.focal_m
 
 
 def test_fields_are_the_columns_of_47_written_out() -> None:
@@ -37,6 +38,10 @@ def test_fields_are_the_columns_of_47_written_out() -> None:
     assert_allclose(column_fields(grid, z, LAM, sign=-1.0), -fields, rtol=0, atol=0)
 
 
+def test_the_column_choices_are_the_screws_components_in_order() -> None:
+    assert [c.value for c in model.Column][1:] == list(COLUMN_NAMES)
+
+
 def test_default_view_shows_the_mosaic_the_matrix_and_the_points() -> None:
     loop = LESSON.build(LESSON.defaults())
     assert loop.step()
@@ -58,23 +63,23 @@ def test_default_view_shows_the_mosaic_the_matrix_and_the_points() -> None:
 
 
 def test_the_point_arrow_is_drawn_where_the_point_is() -> None:
-    a = s5a.Analysis(LESSON.resolve({"u_px": 150.0, "v_px": 333.0}))
-    assert_allclose(s5a.INTRINSICS.image_to_px(a.uv[0]), [150.0, 333.0], atol=1e-12)
-    image = s5a.field_image(a, 0)
-    px = s5a.INTRINSICS.image_to_px(a.uv[0])
+    a = model.Analysis(LESSON.resolve({"u_px": 150.0, "v_px": 333.0}))
+    assert_allclose(model.INTRINSICS.image_to_px(a.uv[0]), [150.0, 333.0], atol=1e-12)
+    image = view.field_image(a, 0)
+    px = model.INTRINSICS.image_to_px(a.uv[0])
     r, c = int(round(px[1])), int(round(px[0]))
-    assert tuple(image[r, c]) == s5a.POINT_RGB
+    assert tuple(image[r, c]) == palette.ERROR
 
 
 def test_arrows_flip_with_the_motion_and_shrink_with_depth() -> None:
     base = LESSON.defaults()
-    near = s5a.Analysis(base)
-    cam = s5a.Analysis({**base, "motion": "camera"})
-    far = s5a.Analysis({**base, "z_m": 2.0})
+    near = model.Analysis(base)
+    cam = model.Analysis({**base, "motion": "camera"})
+    far = model.Analysis({**base, "z_m": 2.0})
     assert_allclose(cam.J, -near.J, rtol=0, atol=0)
     assert_allclose(2.0 * far.J[:, :3], near.J[:, :3], rtol=1e-14)
     assert_allclose(far.J[:, 3:], near.J[:, 3:], rtol=1e-14)
-    assert not np.array_equal(s5a.field_image(near, 0), s5a.field_image(cam, 0))
+    assert not np.array_equal(view.field_image(near, 0), view.field_image(cam, 0))
 
 
 def test_guided_steps_are_reachable() -> None:
@@ -107,7 +112,7 @@ def test_stacked_points_outside_the_image_are_shown_not_raised() -> None:
     # pixels (639, 479) in; (439, 359) in; (819, 379), (659, 629), (489, 579), (839, 619) out
     assert "4 of the stacked points lie outside the image" in view.readout
     assert "12 x 6, rank 6" in view.readout
-    assert (s5a.points_cam(loop.params)[:, 2] > 0).all()
+    assert (model.points_cam(loop.params)[:, 2] > 0).all()
 
 
 def test_bad_values_are_refused_with_the_range() -> None:

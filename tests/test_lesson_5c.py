@@ -34,7 +34,7 @@ def test_step_1_one_point_request() -> None:
 def test_step_2_free_vector_changes_r_dot_not_the_image() -> None:
     loop, p = _follow({"b1": 0.5})
     assert _done(1, loop, p)
-    from lessons.s5c_inverse_and_null_space import solve
+    from lessons.s5c_inverse_and_null_space.model import solve
 
     sol, sol0 = solve(p), solve(LESSON.defaults())
     assert np.linalg.norm(sol["r_dot"]) > np.linalg.norm(sol0["r_dot"])

@@ -7,14 +7,10 @@ import numpy as np
 import pytest
 
 from app.control import stereo as sv
-from lessons.s5e2_stereo_line import (
-    LESSON,
-    TASKS,
-    Sight,
-    _goal_points,
-    line_direction,
-    make_rig,
-)
+from app.sim.stereo_line_loop import Sight
+from lessons.s5e2_stereo_line import LESSON
+from lessons.s5e2_stereo_line.checks import _goal_points
+from lessons.s5e2_stereo_line.scene import TASKS, line_direction, make_rig
 
 TWO, FOUR, SIX = TASKS
 ERRORS = {"focal_error_pct": 10.0, "camera_rotation_error_deg": 3.0}
@@ -132,7 +128,8 @@ def test_the_sliders_extremes_still_servo_onto_the_lines(extreme) -> None:
 
 def test_a_point_outside_an_image_stops_the_run_and_is_shown() -> None:
     loop = LESSON.build(LESSON.defaults())
-    loop.state["S"] = loop.state["S"] + [0.0, -3.0, 0.0]  # behind the rig: out of both images
+    servo = loop.state["servo"]
+    servo.S = servo.S + [0.0, -3.0, 0.0]  # behind the rig: out of both images
     assert not loop.step()
     assert "left a camera's image" in loop.stop_reason
     assert "outside a camera's image" in loop.view().readout

@@ -7,15 +7,8 @@ import pytest
 
 from app.core import geometry as geo
 from app.course.lesson import ParamError
-from lessons.s5e1_stereo_point import (
-    LESSON,
-    START,
-    control,
-    epipolar_residual,
-    image_points,
-    make_rig,
-    stacked_jacobian,
-)
+from app.sim.stereo_point_loop import control, epipolar_residual, image_points, stacked_jacobian
+from lessons.s5e1_stereo_point import FEATURE_ROWS, LESSON, START, Features, make_rig
 
 TRY_THIS = [  # what each step asks, then how many samples to play
     ({"features": "all 4"}, 300),
@@ -34,7 +27,8 @@ def test_each_step_is_done_by_its_try_this(index, follow_try_this) -> None:
 def test_the_goal_sits_on_the_epipolar_line_of_camera_1() -> None:
     """Step 2's claim: the moved goal's pair satisfies x2^T E x1 = 0."""
     loop = LESSON.build(LESSON.resolve({"goal_z": 0.5}))
-    assert abs(epipolar_residual(loop.state["rig"], loop.state["f_goal"])) < 1e-12
+    servo = loop.state["servo"]
+    assert abs(epipolar_residual(servo.rig, servo.f_goal)) < 1e-12
 
 
 def test_full_screw_law_moves_the_point_as_the_translation_law() -> None:
@@ -45,8 +39,8 @@ def test_full_screw_law_moves_the_point_as_the_translation_law() -> None:
     e = image_points(rig, goal) - image_points(rig, P)
     np.testing.assert_allclose(J6, J6[:, :3] @ geo.A_of_point(P), atol=1e-15)
     v_point = geo.A_of_point(P) @ np.linalg.pinv(J6) @ e
-    np.testing.assert_allclose(v_point, control(rig, P, image_points(rig, goal), 1.0, "all 4"),
-                               rtol=1e-9)  # fmt: skip
+    v_law = control(rig, P, image_points(rig, goal), 1.0, FEATURE_ROWS[Features.ALL_4])
+    np.testing.assert_allclose(v_point, v_law, rtol=1e-9)
 
 
 def test_dropping_v2_leaves_a_square_invertible_law() -> None:
@@ -62,7 +56,7 @@ def test_a_goal_outside_the_images_is_a_clear_error() -> None:
 
 def test_a_point_outside_an_image_stops_the_run_and_is_shown() -> None:
     loop = LESSON.build(LESSON.defaults())
-    loop.state["P"] = np.array([0.42, 1.5, 0.55])  # far to the side: out of both images
+    loop.state["servo"].P = np.array([0.42, 1.5, 0.55])  # far to the side: out of both images
     assert not loop.step()
     assert "left a camera's image" in loop.stop_reason
     assert "outside a camera's image" in loop.view().readout

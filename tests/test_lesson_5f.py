@@ -22,7 +22,7 @@ def _true_T_cam_target(loop) -> np.ndarray:
 
 @pytest.mark.parametrize("robot", ["ideal", "panda"])
 def test_both_runs_start_at_the_same_pose_with_the_same_goal(robot) -> None:
-    from lessons.s5f_ibvs_vs_pbvs import goal_T_cam_target
+    from lessons.s5f_ibvs_vs_pbvs.measure import goal_T_cam_target
 
     pair = _pair(robot=robot)
     start = geo.parse_pose(LESSON.defaults()["start"])
@@ -103,7 +103,7 @@ def test_csv_and_headless_record(tmp_path) -> None:
 
 
 def test_interpolated_reference_tracks_a_straight_feature_trajectory() -> None:
-    from lessons.s5f_ibvs_vs_pbvs import peak_speeds
+    from lessons.s5f_ibvs_vs_pbvs.measure import peak_speeds
 
     plain, tracked = _pair(), _pair(reference="interpolated", reference_time_s=8.0)
     f_0 = tracked.first.scene.observe().projection.px.reshape(-1)
