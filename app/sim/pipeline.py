@@ -154,12 +154,14 @@ class Command:
     ``screw``: ``[T; Omega]`` [m/s, rad/s] in the frame the act stage resolves it in;
     ``columns``: this sample's values of the law's record columns (``velocity_cam``,
     ``features_desired_px``, ``error_norm``, ``condition`` and any extra); ``converged``:
-    the law's own criterion is met (the run stops before acting).
+    the law's own criterion is met (the run stops before acting); ``stop``: a reason to end
+    the run after recording this sample (a diverging error, a time limit).
     """
 
     screw: np.ndarray
     columns: dict[str, Any]
     converged: bool = False
+    stop: str | None = None  # the law ends the run here (recorded, not acted on)
 
 
 class Sense(Protocol):
@@ -206,8 +208,15 @@ class NoEstimate:
 
 class Pipeline(RunState):
     """The servo loop: ``world`` and the five stages, ticked by :meth:`step` (the UI) or
-    :meth:`run` (headless). ``record`` names the extra record columns of the law and their
-    sample shapes; ``kind`` names the trace's metrics (``ibvs`` or ``pbvs``)."""
+    :meth:`run` (headless).
+
+    ``columns``: the record's columns and their sample shapes
+    (:func:`~app.sim.trace.servo_columns` for a servo loop's). The pipeline fills ``t``,
+    ``T_cam_target``, ``features_px`` (the measured features), ``depth`` (true), ``q`` (the
+    device's joints) and ``limited`` (set after acting) where the schema has them; the law's
+    :attr:`Command.columns` give the rest. ``kind`` names the trace's metrics.
+    ``command_width``: the size of a command (6 for a screw), for the latency line's rest.
+    """
 
     def __init__(
         self,
@@ -218,12 +227,12 @@ class Pipeline(RunState):
         law: Law,
         act: Act,
         settings: LoopSettings,
-        n_points: int,
+        columns: dict[str, tuple[int, ...]],
         seed: int = 0,
         meta: dict | None = None,
         draw: Callable[[Any], Any] | None = None,
         kind: str = "ibvs",
-        record: dict[str, tuple[int, ...]] | None = None,
+        command_width: int = 6,
     ):
         self.world = world
         self.sense, self.extract, self.estimate = sense, extract, estimate
@@ -231,13 +240,11 @@ class Pipeline(RunState):
         self.settings = settings
         self.seed = seed
         self.rng = np.random.default_rng(seed)
-        self.latency = LatencyLine(settings.delay_frames)
+        self.latency = LatencyLine(settings.delay_frames, command_width)
         self.draw = draw
         self.k = 0  # samples taken
         self.stop_reason: str | None = None
-        self.recorder = TraceRecorder.servo(
-            dict(meta or {}), n_points, world.device.q.size, kind, **(record or {})
-        )
+        self.recorder = TraceRecorder(dict(meta or {}), columns, kind)
         for key, value in law.meta(settings).items():  # a record made before any sample
             self.recorder.meta.setdefault(key, value)
         self.belief: Any = None  # the latest estimate (stage 3), for the view
@@ -265,25 +272,36 @@ class Pipeline(RunState):
         if fault is not None:
             return self._stop(fault)
 
-        measured = np.concatenate(list(features.values()))
-        self.recorder.append(
-            t=self.t,
-            T_cam_target=seen.T_cam_target,
-            features_px=measured.reshape(-1),
-            depth=seen.depth,
-            limited=False,
-            q=self.world.device.q.copy(),
-            **command.columns,
-        )
+        self.recorder.append(**self._row(seen, features, command))
         self.k += 1
+        if command.stop is not None:
+            return self._stop(command.stop)
         if s.stop_on_convergence and command.converged:
             return self._stop("converged")
 
         limited = False  # 5
         for piece, fraction in self.latency.push(command.screw):
             limited |= self.act.act(self.world, piece, fraction * s.period)
-        self.recorder.rows["limited"][-1] = limited
+        if "limited" in self.recorder.rows:
+            self.recorder.rows["limited"][-1] = limited
         return True
+
+    def _row(self, seen: Seen, features: dict[str, np.ndarray], command: Command) -> dict:
+        """This sample's record: what the pipeline knows, then the law's columns."""
+        shapes = self.recorder.shapes
+        row: dict[str, Any] = {"t": self.t}
+        if "T_cam_target" in shapes:
+            row["T_cam_target"] = seen.T_cam_target
+        if "features_px" in shapes:
+            row["features_px"] = np.concatenate(list(features.values())).reshape(-1)
+        if "depth" in shapes:
+            row["depth"] = seen.depth
+        if "limited" in shapes:
+            row["limited"] = False
+        if "q" in shapes:
+            row["q"] = self.world.device.q.copy()
+        row.update(command.columns)
+        return row
 
     def run(self) -> Trace:
         """Step until the run stops; the trace of the whole run."""

@@ -39,7 +39,7 @@ from app.sim.stages.estimate import SquarePoses
 from app.sim.stages.extract import ProjectionWithNoise
 from app.sim.stages.laws import PoseLaw
 from app.sim.stages.sense import PoseTargets
-from app.sim.trace import chord_deviation
+from app.sim.trace import chord_deviation, servo_columns
 from app.world.scene import square_target
 
 __all__ = [
@@ -206,12 +206,11 @@ class PoseServoLoop(Pipeline):
             law=PoseLaw(scene, setup, pose, desired),
             act=StraightLineHold(),
             settings=settings,
-            n_points=len(desired),
+            columns=servo_columns(len(desired), scene.device.q.size, **PoseLaw.COLUMNS),
             seed=seed,
             meta=meta,
             draw=draw,
             kind="pbvs",
-            record=PoseLaw.COLUMNS,
         )
         self.desired_px = desired
 

@@ -18,6 +18,7 @@ from app.sim.stages.act import ResolvedRate
 from app.sim.stages.extract import ProjectionWithNoise
 from app.sim.stages.laws import ImageLaw
 from app.sim.stages.sense import EyeInHandPoints
+from app.sim.trace import servo_columns
 from app.world.scene import EyeInHandScene
 
 __all__ = ["ServoLoop"]
@@ -51,7 +52,7 @@ class ServoLoop(Pipeline):
             law=ImageLaw(controller, n),
             act=ResolvedRate(T_ee_cam_estimated),
             settings=settings,
-            n_points=n,
+            columns=servo_columns(n, scene.device.q.size),
             seed=seed,
             meta=meta,
             draw=draw,

@@ -45,6 +45,7 @@ __all__ = [
     "load",
     "metrics",
     "pair_trace",
+    "servo_columns",
 ]
 
 SERVO_COLUMNS = (
@@ -362,6 +363,23 @@ def pose_metrics(trace: Trace) -> dict:
     return out
 
 
+def servo_columns(n_points: int, n_joints: int, **extra: tuple[int, ...]) -> dict:
+    """The servo columns' sample shapes for ``n_points`` points and ``n_joints`` joints, then
+    ``extra`` (name -> sample shape)."""
+    return {
+        "T_cam_target": (4, 4),
+        "velocity_cam": (6,),
+        "features_px": (2 * n_points,),
+        "features_desired_px": (2 * n_points,),
+        "error_norm": (),
+        "depth": (n_points,),
+        "condition": (),
+        "limited": (),
+        "q": (n_joints,),
+        **extra,
+    }
+
+
 class TraceRecorder:
     """Collects samples while a loop runs; :meth:`finish` makes the :class:`Trace`.
 
@@ -375,26 +393,6 @@ class TraceRecorder:
         self.kind = kind
         self.shapes = {name: tuple(shape) for name, shape in widths.items()}
         self.rows: dict[str, list] = {name: [] for name in ("t", *self.shapes)}
-
-    @classmethod
-    def servo(
-        cls, meta: dict, n_points: int, n_joints: int, kind: str = "ibvs", **extra_shapes
-    ) -> TraceRecorder:
-        """A recorder of the servo columns for ``n_points`` points and ``n_joints`` joints,
-        then ``extra_shapes`` (name -> sample shape)."""
-        widths = {
-            "T_cam_target": (4, 4),
-            "velocity_cam": (6,),
-            "features_px": (2 * n_points,),
-            "features_desired_px": (2 * n_points,),
-            "error_norm": (),
-            "depth": (n_points,),
-            "condition": (),
-            "limited": (),
-            "q": (n_joints,),
-            **extra_shapes,
-        }
-        return cls(meta, widths, kind)
 
     def __len__(self) -> int:
         return len(self.rows["t"])
