@@ -16,7 +16,10 @@ CHECKS = [
 @pytest.mark.parametrize(("lesson", "check"), CHECKS)
 def test_lesson_check(lesson: Lesson, check) -> None:
     result = check.run()
-    assert result.ok, f"{lesson.id}/{check.name}: {check.claim}\n  {result.detail}"
+    failed = "; ".join(c.describe() for c in result.failed)
+    assert result.ok, f"{lesson.id}/{check.name}: {check.claim}\n  {result.detail}\n  {failed}"
+    assert result.claims, f"{lesson.id}/{check.name}: a check is made of named sub-claims"
+    assert result.ok == all(c.ok for c in result.claims)
 
 
 def test_every_lesson_is_complete() -> None:
