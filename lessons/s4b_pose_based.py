@@ -20,6 +20,7 @@ from app.course.lesson import Check, CheckResult, Claim, Equation, Lesson, Step,
 from app.course.runs import ibvs as ibvs_run
 from app.course.runs.pbvs import PARAMS, STARTS, build, configure
 from app.course.views.pose import PoseView
+from app.robot.devices import Robot
 from app.sim.pose_loop import PoseScene, Setup, chord_deviation
 
 ID = "4b-pose-based"
@@ -186,14 +187,14 @@ CURVED_MM = 10.0  # IBVS's end-effector path strays farther than this from its c
 
 
 def _ibvs(**over):
-    params = resolve_params(ibvs_run.PARAMS, ibvs_run.LESSON_ID, {"robot": "ideal", **over})
+    params = resolve_params(ibvs_run.PARAMS, ibvs_run.LESSON_ID, {"robot": Robot.IDEAL, **over})
     loop = ibvs_run.build(params)
     T_world_target = loop.scene.T_world_target.copy()
     return loop.run(), T_world_target, loop.scene.device.T_ee_cam
 
 
 def check_straight() -> CheckResult:
-    pbvs = LESSON.run(robot="ideal")
+    pbvs = LESSON.run(robot=Robot.IDEAL)
     m = pbvs.metrics()
     trace, T_world_target, T_ee_cam = _ibvs(start=STARTS["image path curves"])
     ibvs_dev = 1e3 * chord_deviation(ibvs_run.ibvs_ee_path(trace, T_world_target, T_ee_cam))
@@ -215,7 +216,7 @@ def check_straight() -> CheckResult:
 
 
 def check_panda() -> CheckResult:
-    m = LESSON.run(robot="panda").metrics()
+    m = LESSON.run(robot=Robot.PANDA).metrics()
     return CheckResult.of(
         f"Panda: converged={m['converged']} in {m['samples_to_converge']} samples, true error "
         f"{m['final_position_error_mm']:.3f} mm / {m['final_rotation_error_deg']:.4f} deg, "
@@ -230,7 +231,7 @@ def check_panda() -> CheckResult:
 
 def check_leaves_image() -> CheckResult:
     start = "a feature leaves the image"
-    pbvs = LESSON.run(robot="ideal", start=start)
+    pbvs = LESSON.run(robot=Robot.IDEAL, start=start)
     trace, _, _ = _ibvs(start=STARTS[start])
     ibvs = trace.metrics()
     return CheckResult.of(
@@ -259,7 +260,7 @@ ECL_MM = 1e-3  # ECL ends at the goal, to this
 
 
 def check_calibration() -> CheckResult:
-    tight = dict(robot="ideal", tolerance_mm=1e-4, tolerance_deg=1e-5, max_steps=3000)
+    tight = dict(robot=Robot.IDEAL, tolerance_mm=1e-4, tolerance_deg=1e-5, max_steps=3000)
     levels = (1.0, 2.0, 4.0)  # error = (2 mm, 0.5 deg) times the level
     eol: dict[Setup, list[float]] = {Setup.EYE_IN_HAND_EOL: [], Setup.FIXED_EOL: []}
     mismatch = 0.0

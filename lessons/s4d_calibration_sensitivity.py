@@ -28,6 +28,7 @@ from app.course.scene_loop import SceneLoop
 from app.course.view import CameraView, Plot, PointSet, View
 from app.estimation.stereo import triangulate
 from app.imaging.palette import IBVS, INK, PBVS_ECL, PBVS_EOL, PREDICTION, STEREO_ERROR, STEREO_PAIR
+from app.robot.devices import Robot
 from app.sim.sweep import Sweep, run_sweep
 
 ID = "4d-calibration-sensitivity"
@@ -52,9 +53,9 @@ ERRORS = {  # error_kind: (the lessons' parameter, unit, what it is)
     ErrorKind.FOCAL_LENGTH: ("focal_error", "%", "of the focal length the estimate uses"),
 }
 EXACT = {  # each run converges to a tight tolerance, so what remains is the law's own bias
-    "4b-pose-based": {"robot": "ideal", "tolerance_mm": 0.01, "tolerance_deg": 0.001,
+    "4b-pose-based": {"robot": Robot.IDEAL, "tolerance_mm": 0.01, "tolerance_deg": 0.001,
                       "max_steps": 3000},
-    "5d-resolved-rate": {"robot": "ideal", "tolerance_px": 0.01, "max_steps": 3000},
+    "5d-resolved-rate": {"robot": Robot.IDEAL, "tolerance_px": 0.01, "max_steps": 3000},
 }  # fmt: skip
 PRESS_PLAY = "press Play to run the sweep"
 STEREO_ERRORS_DEG = np.linspace(0.0, 1.0, 11)  # orientation errors of the right camera [deg]

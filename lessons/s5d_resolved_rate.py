@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.control.ibvs import DepthIn, JacobianAt
 from app.core import geometry as geo
 from app.course.lesson import Check, CheckResult, Claim, Equation, Lesson, Step
-from app.course.runs.ibvs import PARAMS, build, configure
+from app.course.runs.ibvs import PARAMS, EstimatedCamera, build, configure
+from app.robot.devices import Robot
 from app.sim.visp_reference import visp_ibvs_4pts
 from app.world.scene import square_target
 
@@ -65,7 +67,7 @@ STEPS = (
         "Set depth = fixed and depth_value = 2 m: the run still converges (here in as many "
         "samples), but the dots no longer travel straight lines: with z too large the "
         "translation columns are too small, and the law turns the camera more than it should.",
-        lambda loop, p: p["depth"] == "fixed" and loop.converged,
+        lambda loop, p: p["depth"] == DepthIn.FIXED and loop.converged,
     ),
     Step(
         "The law (55) and the pseudo-inverse",
@@ -83,7 +85,7 @@ STEPS = (
         "Switch robot to ideal and play: the trails are as straight as with the Panda, whose "
         "resolved rate realises the commanded screw that closely.",
         lambda loop, p: (
-            p["robot"] == "ideal"
+            p["robot"] == Robot.IDEAL
             and loop.converged
             and loop.trace().metrics().get("image_straightness", 0.0) > 0.99
         ),
@@ -99,7 +101,10 @@ STEPS = (
         "errors). Or set estimated_camera = calibrated (2e): "
         "the controller then believes the camera that lesson 2e's calibrations recovered.",
         lambda loop, p: (
-            (abs(p["focal_error"]) >= 0.15 or p["estimated_camera"] != "error sliders")
+            (
+                abs(p["focal_error"]) >= 0.15
+                or p["estimated_camera"] != EstimatedCamera.ERROR_SLIDERS
+            )
             and loop.converged
         ),
     ),
@@ -109,7 +114,7 @@ STEPS = (
         "(constant, computed once), or as the mean of the two. All converge here; they take "
         "different paths.",
         "Try jacobian = desired, then mean, and compare the trails.",
-        lambda loop, p: p["jacobian"] != "current" and loop.converged,
+        lambda loop, p: p["jacobian"] != JacobianAt.CURRENT and loop.converged,
     ),
     Step(
         "A half turn about the optical axis",
@@ -118,7 +123,7 @@ STEPS = (
         "not turn, it **retreats** along its axis, and the target shrinks toward a point.",
         "Set robot = ideal, start = 0,0,0.75,0,0,180 and play; then try jacobian = mean.",
         lambda loop, p: (
-            p["jacobian"] == "current"
+            p["jacobian"] == JacobianAt.CURRENT
             and loop.recorder.latest("depth").size > 0
             and float(loop.recorder.latest("depth").max()) > 2.0 * geo.parse_pose(p["start"])[2, 3]
         ),
@@ -156,8 +161,8 @@ def _visp_params(**over):
         side=0.2,
         gain=0.5,
         period=0.04,
-        jacobian="current",
-        depth="true",
+        jacobian=JacobianAt.CURRENT,
+        depth=DepthIn.TRUE,
     )
     base.update(over)
     return base
@@ -173,7 +178,7 @@ def normalised_sq_error(trace) -> np.ndarray:
 
 def check_straight_paths() -> CheckResult:
     lesson = LESSON
-    trace = lesson.run(robot="ideal")
+    trace = lesson.run(robot=Robot.IDEAL)
     m = trace.metrics()
     return CheckResult.of(
         f"converged={m['converged']} in {m['samples_to_converge']} samples, "
@@ -186,7 +191,7 @@ def check_straight_paths() -> CheckResult:
 
 
 def check_focal_error() -> CheckResult:
-    trace = LESSON.run(robot="ideal", focal_error=0.2, tolerance_px=1e-4)
+    trace = LESSON.run(robot=Robot.IDEAL, focal_error=0.2, tolerance_px=1e-4)
     m = trace.metrics()
     return CheckResult.of(
         f"20% focal error: converged={m['converged']}, final image error "
@@ -201,15 +206,17 @@ def check_focal_error() -> CheckResult:
 
 def check_retreat() -> CheckResult:
     goal = "0,0,0.75,0,0,0"
-    half = LESSON.run(robot="ideal", start="0,0,0.75,0,0,180", goal=goal)
+    half = LESSON.run(robot=Robot.IDEAL, start="0,0,0.75,0,0,180", goal=goal)
     near = half.depth.max(axis=1) < 5.0  # before the features collapse onto the centre
     R0 = half.T_cam_target[0, :3, :3]
     rot = max(geo.rotation_angle(R0.T @ T[:3, :3]) for T in half.T_cam_target[near])
     rot = float(np.degrees(rot))
     backs_off = bool(np.all(half.velocity_cam[near, 2] < 0))
     depth_180 = half.metrics()["max_depth_m"]
-    cur = LESSON.run(robot="ideal", start="0,0,0.75,0,0,170", goal=goal).metrics()
-    mean = LESSON.run(robot="ideal", start="0,0,0.75,0,0,170", goal=goal, jacobian="mean")
+    cur = LESSON.run(robot=Robot.IDEAL, start="0,0,0.75,0,0,170", goal=goal).metrics()
+    mean = LESSON.run(
+        robot=Robot.IDEAL, start="0,0,0.75,0,0,170", goal=goal, jacobian=JacobianAt.MEAN
+    )
     mm = mean.metrics()
     return CheckResult.of(
         f"180 deg, current J: pure retreat (turned {rot:.1e} deg, Tz < 0: "
@@ -228,7 +235,7 @@ def check_retreat() -> CheckResult:
 
 
 def check_visp() -> CheckResult:
-    trace = LESSON.run(robot="ideal", **_visp_params(), tolerance_px=1e-3, max_steps=400)
+    trace = LESSON.run(robot=Robot.IDEAL, **_visp_params(), tolerance_px=1e-3, max_steps=400)
     sq = normalised_sq_error(trace)
     below = np.flatnonzero(sq < 1e-4)
     it = int(below[0]) if below.size else None
@@ -241,7 +248,7 @@ def check_visp() -> CheckResult:
 
 def check_reference() -> CheckResult:
     n = 250
-    trace = LESSON.run(robot="ideal", **_visp_params(), tolerance_px=1e-6, max_steps=n)
+    trace = LESSON.run(robot=Robot.IDEAL, **_visp_params(), tolerance_px=1e-6, max_steps=n)
     ref = visp_ibvs_4pts(
         geo.parse_pose(visp_start()),
         geo.parse_pose("0,0,0.75,0,0,0"),
@@ -263,7 +270,7 @@ def check_reference() -> CheckResult:
 
 
 def check_panda() -> CheckResult:
-    trace = LESSON.run(robot="panda", **_visp_params(), tolerance_px=0.01)
+    trace = LESSON.run(robot=Robot.PANDA, **_visp_params(), tolerance_px=0.01)
     m = trace.metrics()
     return CheckResult.of(
         f"Panda: converged={m['converged']} in {m['samples_to_converge']} "

@@ -17,19 +17,39 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.core.camera import Intrinsics
+from app.core.choice import Choice
 from app.core.fault import ServoFault
 from app.core.features import StackedJacobian
 
 __all__ = [
     "DEPTH_CHOICES",
     "JACOBIAN_CHOICES",
+    "DepthIn",
+    "JacobianAt",
     "ResolvedRateIbvs",
     "ServoFault",
     "pseudo_inverse_solve",
 ]
 
-JACOBIAN_CHOICES = ("current", "desired", "mean")
-DEPTH_CHOICES = ("true", "goal", "fixed")
+
+class JacobianAt(Choice):
+    """Where J is evaluated (V-D)."""
+
+    CURRENT = "current"  # at the current features and depths: changes every sample
+    DESIRED = "desired"  # at the goal: constant, computed once
+    MEAN = "mean"  # the mean of the two
+
+
+class DepthIn(Choice):
+    """The depths z in J."""
+
+    TRUE = "true"  # the true depths
+    GOAL = "goal"  # those at the goal
+    FIXED = "fixed"  # one fixed value (depth_value)
+
+
+JACOBIAN_CHOICES = tuple(m.value for m in JacobianAt)
+DEPTH_CHOICES = tuple(m.value for m in DepthIn)
 SINGULAR_CONDITION = 1e6  # cond(J) above this is treated as singular
 
 
@@ -63,9 +83,9 @@ class IbvsSettings:
     """The tunable part of the law; the loop may change it between two samples."""
 
     gain: float = 0.5  # K [1/s]
-    jacobian: str = "current"  # where J is evaluated: current | desired | mean
-    depth: str = "true"  # the depths z in J: true | goal | fixed
-    depth_value: float = 1.0  # [m], used when depth == "fixed"
+    jacobian: str = JacobianAt.CURRENT  # where J is evaluated
+    depth: str = DepthIn.TRUE  # the depths z in J
+    depth_value: float = 1.0  # [m], used when depth is DepthIn.FIXED
 
     def __post_init__(self) -> None:
         if self.jacobian not in JACOBIAN_CHOICES:
@@ -109,21 +129,21 @@ class ResolvedRateIbvs:
     def depths(self, true_depth: np.ndarray) -> np.ndarray:
         """The depths the controller uses for the current-feature Jacobian."""
         mode = self.settings.depth
-        if mode == "true":
+        if mode == DepthIn.TRUE:
             return true_depth
-        if mode == "goal":
+        if mode == DepthIn.GOAL:
             return self.goal_depth
         return np.full(self.n, self.settings.depth_value)
 
     def goal_depths(self) -> np.ndarray:
         """The depths the controller uses for the goal-feature Jacobian."""
-        if self.settings.depth == "fixed":
+        if self.settings.depth == DepthIn.FIXED:
             return np.full(self.n, self.settings.depth_value)
         return self.goal_depth
 
     def goal_jacobian(self) -> np.ndarray:
         """J at the desired features: constant, recomputed only when its depths change."""
-        fixed = self.settings.depth == "fixed"
+        fixed = self.settings.depth == DepthIn.FIXED
         key = (fixed, self.settings.depth_value if fixed else None)
         if self._goal_J is None or self._goal_J[0] != key:
             J = self._jacobian_goal(self.desired_uv, self.goal_depths())
@@ -135,11 +155,11 @@ class ResolvedRateIbvs:
         s = self.settings
         uv = self.intrinsics.px_to_image(features_px)
         e = self.f_desired - uv.reshape(-1)
-        if s.jacobian == "desired":
+        if s.jacobian == JacobianAt.DESIRED:
             J = self.goal_jacobian()
         else:
             J = self._jacobian(uv, self.depths(true_depth))
-            if s.jacobian == "mean":
+            if s.jacobian == JacobianAt.MEAN:
                 J = 0.5 * (J + self.goal_jacobian())
         x, self.condition = pseudo_inverse_solve(J, e)
         return s.gain * x

@@ -217,9 +217,12 @@ class Param:
                 raise ParamError(f"{self.name}={value:g} is out of range: {self.describe_range()}")
             return value
         if self.kind == "choice":
+            enum = self.choice_type
+            if enum is not None and value not in self.choice_values:
+                # a label the browser shows is taken for its key ("calibrated (2e)")
+                value = next((m for m in enum if value == m.label), value)
             if value not in self.choice_values:
                 raise ParamError(f"{self.name}={value!r}: expected {self.describe_range()}")
-            enum = self.choice_type
             return enum(value) if enum else value
         if self.kind == "bool":
             if not isinstance(value, (bool, np.bool_)):

@@ -11,10 +11,19 @@ import numpy as np
 
 from app.core import geometry as geo
 from app.core.camera import Intrinsics
+from app.core.choice import Choice
 
-__all__ = ["PNP_METHODS", "estimate_square_pose"]
+__all__ = ["PNP_METHODS", "PnpMethod", "estimate_square_pose"]
 
-PNP_METHODS = ("ITERATIVE", "IPPE_SQUARE")  # see estimate_square_pose
+
+class PnpMethod(Choice):
+    """How the square's pose is found (see :func:`estimate_square_pose`)."""
+
+    ITERATIVE = "ITERATIVE"  # Levenberg-Marquardt from the previous estimate
+    IPPE_SQUARE = "IPPE_SQUARE"  # the planar square's closed form, afresh each sample
+
+
+PNP_METHODS = tuple(m.value for m in PnpMethod)
 # app.world.scene.square_target's order (-,-), (+,-), (+,+), (-,+) to IPPE_SQUARE's required
 # (-,+), (+,+), (+,-), (-,-).
 _IPPE_ORDER = [3, 2, 1, 0]
@@ -24,7 +33,7 @@ def estimate_square_pose(
     side_m: float,
     px: np.ndarray,
     intrinsics: Intrinsics,
-    method: str = "IPPE_SQUARE",
+    method: str = PnpMethod.IPPE_SQUARE,
     guess: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """``T_cam_square`` from the pixels (4,2) of a square's corners, or None if it fails.
@@ -49,7 +58,7 @@ def estimate_square_pose(
     obj = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
     img = np.asarray(px, dtype=float).reshape(4, 2)[_IPPE_ORDER]
     K = intrinsics.K
-    if method == "ITERATIVE" and guess is not None:
+    if method == PnpMethod.ITERATIVE and guess is not None:
         T = _solve_pnp(obj, img, K, cv2.SOLVEPNP_ITERATIVE, guess)
     else:
         T = _solve_pnp(obj, img, K, cv2.SOLVEPNP_IPPE_SQUARE)

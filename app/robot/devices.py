@@ -24,9 +24,11 @@ import numpy as np
 import pinocchio as pin
 
 from app.core import geometry as geo
+from app.core.choice import Choice
 
 __all__ = [
     "ActReport",
+    "Robot",
     "Device",
     "IdealDevice",
     "PandaArm",
@@ -43,6 +45,13 @@ T_EE_CAM_DEFAULT = geo.make_pose(geo.rotation_xyz(0.0, 0.0, np.pi / 2), [0.06, 0
 # ahead (along world +x, its x along world -y) from (0.35, 0, 0.85) m; a target on a wall 1 m
 # ahead is in plain view.
 PANDA_HOME_Q = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi, np.pi / 4])
+
+
+class Robot(Choice):
+    """What moves the camera."""
+
+    PANDA = "panda"  # the Panda arm: resolved rate at its joint loop, limits
+    IDEAL = "ideal"  # the ideal Cartesian device: the screw's exact exponential
 
 
 @dataclass

@@ -3,6 +3,7 @@ equations it covers and its guided steps."""
 
 from __future__ import annotations
 
+from app.control.ibvs import DepthIn
 from app.course.lesson import Choice, Equation, Param, Step, borrow_param
 from app.course.runs import ibvs as ibvs_run
 from app.course.runs import pbvs as pbvs_run
@@ -142,7 +143,7 @@ STEPS = (
         "Guessing it changes IBVS's speed and path, not where it ends. PBVS gets its depths "
         "from the pose estimate and is not affected.",
         "Set depth = fixed and depth_value = 2 m, and play to the end.",
-        lambda pair, p: p["depth"] == "fixed" and pair.first.converged,
+        lambda pair, p: p["depth"] == DepthIn.FIXED and pair.first.converged,
     ),
     Step(
         "A feature-space trajectory",

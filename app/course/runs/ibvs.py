@@ -15,160 +15,100 @@ from __future__ import annotations
 import numpy as np
 
 from app.calibration.workcell import DEFAULT_SETTING, calibrate, calibration_key
-from app.control.ibvs import DEPTH_CHOICES, JACOBIAN_CHOICES, IbvsSettings, ResolvedRateIbvs
+from app.control.ibvs import DepthIn, IbvsSettings, JacobianAt, ResolvedRateIbvs
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
+from app.core.choice import Choice
 from app.core.errors import hand_eye_estimate
 from app.course.lesson import Param, ParamError
 from app.course.views.servo import ServoView
-from app.robot.devices import IdealDevice, PandaArm, panda_home_T_world_ee
+from app.robot.devices import IdealDevice, PandaArm, Robot, panda_home_T_world_ee
 from app.sim.pipeline import LoopSettings
 from app.sim.servo_loop import ServoLoop
 from app.world.scene import EyeInHandScene, square_target
 
 LESSON_ID = "5d-resolved-rate"  # the lesson that teaches this run: every trace's meta names it
 
+
+class EstimatedCamera(Choice):
+    """What the controller believes of the camera."""
+
+    ERROR_SLIDERS = "error sliders"  # the true camera with the error sliders' errors
+    CALIBRATED = "calibrated", "calibrated (2e)"  # what lesson 2e's calibrations recover
+
+
 PARAMS = (
-    Param(
+    Param.choice(
         "robot",
-        "choice",
-        "panda",
-        "what moves the camera: the Panda arm, or an ideal "
-        "Cartesian device that applies the screw exactly",
-        choices=("panda", "ideal"),
+        Robot.PANDA,
+        help="what moves the camera: the Panda arm, or an ideal Cartesian device that applies "
+        "the screw exactly",
         live=False,
     ),
-    Param(
+    Param.pose(
         "start",
-        "pose",
         "0.15,-0.1,1.0,10,-10,50",
-        "pose of the target in the camera frame "
-        "at the start: x,y,z [m], rx,ry,rz [deg], R = Rx Ry Rz",
+        help="pose of the target in the camera frame at the start: x,y,z [m], rx,ry,rz [deg], "
+        "R = Rx Ry Rz",
         live=False,
     ),
-    Param(
+    Param.pose(
         "goal",
-        "pose",
         "0,0,0.75,0,0,0",
-        "pose of the target in the camera frame at the goal: where the desired image is taught",
+        help="pose of the target in the camera frame at the goal: where the desired image is "
+        "taught",
         live=False,
     ),
-    Param("side", "float", 0.2, "side of the square target", "m", 0.05, 0.5, 0.01, live=False),
-    Param("gain", "float", 0.5, "K in u = K J+ e", "1/s", 0.0, 10.0, 0.05),
-    Param("period", "float", 0.04, "sample period T of the vision loop", "s", 0.005, 0.2, 0.005),
-    Param(
+    Param.float("side", 0.2, low=0.05, high=0.5, step=0.01, unit="m",
+                help="side of the square target", live=False),
+    Param.float("gain", 0.5, low=0.0, high=10.0, step=0.05, unit="1/s", help="K in u = K J+ e"),
+    Param.float("period", 0.04, low=0.005, high=0.2, step=0.005, unit="s",
+                help="sample period T of the vision loop"),
+    Param.choice(
         "jacobian",
-        "choice",
-        "current",
-        "where J is evaluated: at the current features "
-        "and depths, at the goal, or the mean of the two",
-        choices=JACOBIAN_CHOICES,
+        JacobianAt.CURRENT,
+        help="where J is evaluated: at the current features and depths, at the goal, or the "
+        "mean of the two",
     ),
-    Param(
+    Param.choice(
         "depth",
-        "choice",
-        "true",
-        "the depths z in J: the true ones, those at the goal, or one fixed value",
-        choices=DEPTH_CHOICES,
+        DepthIn.TRUE,
+        help="the depths z in J: the true ones, those at the goal, or one fixed value",
     ),
-    Param("depth_value", "float", 1.0, "the depth used when depth = fixed", "m", 0.1, 5.0, 0.05),
-    Param(
-        "delay_frames",
-        "int",
-        0,
-        "samples of latency between the image and the command that acts on it",
-        "samples",
-        0,
-        10,
-        1,
-    ),
-    Param(
-        "noise_px",
-        "float",
-        0.0,
-        "std of the Gaussian noise on each measured pixel coordinate",
-        "px",
-        0.0,
-        5.0,
-        0.1,
-    ),
-    Param(
-        "focal_error",
-        "float",
-        0.0,
-        "relative error of the focal length the controller believes",
-        "fraction",
-        -0.5,
-        0.5,
-        0.01,
-    ),
-    Param(
-        "principal_point_error_px",
-        "float",
-        0.0,
-        "error of the believed principal point, along both image axes",
-        "px",
-        -100.0,
-        100.0,
-        1.0,
-    ),
-    Param(
-        "hand_eye_error_mm",
-        "float",
-        0.0,
-        "translation error of the believed hand-eye pose",
-        "mm",
-        0.0,
-        100.0,
-        1.0,
-    ),
-    Param(
-        "hand_eye_error_deg",
-        "float",
-        0.0,
-        "rotation error of the believed hand-eye pose",
-        "deg",
-        0.0,
-        30.0,
-        0.5,
-    ),
-    Param(
+    Param.float("depth_value", 1.0, low=0.1, high=5.0, step=0.05, unit="m",
+                help="the depth used when depth = fixed"),
+    Param.int("delay_frames", 0, low=0, high=10, unit="samples",
+              help="samples of latency between the image and the command that acts on it"),
+    Param.float("noise_px", 0.0, low=0.0, high=5.0, step=0.1, unit="px",
+                help="std of the Gaussian noise on each measured pixel coordinate"),
+    Param.float("focal_error", 0.0, low=-0.5, high=0.5, step=0.01, unit="fraction",
+                help="relative error of the focal length the controller believes"),
+    Param.float("principal_point_error_px", 0.0, low=-100.0, high=100.0, step=1.0, unit="px",
+                help="error of the believed principal point, along both image axes"),
+    Param.float("hand_eye_error_mm", 0.0, low=0.0, high=100.0, step=1.0, unit="mm",
+                help="translation error of the believed hand-eye pose"),
+    Param.float("hand_eye_error_deg", 0.0, low=0.0, high=30.0, step=0.5, unit="deg",
+                help="rotation error of the believed hand-eye pose"),
+    Param.choice(
         "estimated_camera",
-        "choice",
-        "error sliders",
-        "what the controller believes of the camera: the true one with the error sliders "
+        EstimatedCamera.ERROR_SLIDERS,
+        help="what the controller believes of the camera: the true one with the error sliders "
         "above, or the intrinsics and hand-eye pose that lesson 2e's calibrations recover",
-        choices=("error sliders", "calibrated (2e)"),
     ),
-    Param(
-        "calibration_noise_px",
-        "float",
-        0.25,
-        "corner noise of those calibrations (estimated_camera = calibrated (2e))",
-        "px",
-        0.0,
-        2.0,
-        0.05,
-    ),
-    Param(
-        "tolerance_px",
-        "float",
-        0.5,
-        "the run has converged when ||f_d - f|| is below "
-        "this (raised to 3 sigma of the noise floor)",
-        "px",
-        1e-6,
-        20.0,
-        0.1,
-    ),
-    Param("max_steps", "int", 1000, "samples before the run gives up", "samples", 1, 20000, 1),
-    Param("seed", "int", 0, "seed of the pixel noise", "", 0, 2**31 - 1, 1, live=False),
-)
+    Param.float("calibration_noise_px", 0.25, low=0.0, high=2.0, step=0.05, unit="px",
+                help="corner noise of those calibrations (estimated_camera = calibrated)"),
+    Param.float("tolerance_px", 0.5, low=1e-6, high=20.0, step=0.1, unit="px",
+                help="the run has converged when ||f_d - f|| is below this (raised to 3 sigma "
+                "of the noise floor)"),
+    Param.int("max_steps", 1000, low=1, high=20000, unit="samples",
+              help="samples before the run gives up"),
+    Param.int("seed", 0, low=0, high=2**31 - 1, help="seed of the pixel noise", live=False),
+)  # fmt: skip
 
 
 def make_device(params):
     """What moves the camera (``params["robot"]``): the Panda, or the ideal device at its hand."""
-    if params["robot"] == "panda":
+    if params["robot"] == Robot.PANDA:
         return PandaArm()
     return IdealDevice(panda_home_T_world_ee())  # where the Panda's hand starts
 
@@ -217,7 +157,7 @@ def configure(loop: ServoLoop, params) -> None:
         depth=params["depth"],
         depth_value=params["depth_value"],
     )
-    if params["estimated_camera"] == "calibrated (2e)":
+    if params["estimated_camera"] == EstimatedCamera.CALIBRATED:
         estimated, loop.T_ee_cam_estimated = calibrated_camera(params["calibration_noise_px"])
     else:
         estimated = loop.scene.camera.intrinsics.with_errors(

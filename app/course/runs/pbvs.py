@@ -16,21 +16,32 @@ import numpy as np
 
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
+from app.core.choice import Choice
 from app.core.errors import hand_eye_estimate
 from app.course.lesson import Param, ParamError, borrow_param
 from app.course.runs import ibvs as ibvs_run
 from app.course.views.pose import PoseView
+from app.estimation.square_pose import PnpMethod
+from app.robot.devices import Robot
 from app.sim.pipeline import LoopSettings
-from app.sim.pose_loop import ECL, PNP_METHODS, SETUPS, PoseScene, PoseServoLoop, PoseSettings
+from app.sim.pose_loop import ECL, PoseScene, PoseServoLoop, PoseSettings, Setup
 
 LESSON_ID = "4b-pose-based"  # the lesson that teaches this run: every trace's meta names it
 
+
 # Starts: the pose of the target in the hand camera with the arm at home (as in 5d).
+class Start(Choice):
+    """Where the target is at the start."""
+
+    IMAGE_PATH_CURVES = "image path curves"  # lesson 5d's default start
+    FEATURE_LEAVES = "a feature leaves the image"
+    CUSTOM = "custom"  # custom_start
+
+
 STARTS = {
-    "image path curves": "0.15,-0.1,1.0,10,-10,50",  # lesson 5d's default start
-    "a feature leaves the image": "0,0,1.2,30,0,150",
+    Start.IMAGE_PATH_CURVES: "0.15,-0.1,1.0,10,-10,50",
+    Start.FEATURE_LEAVES: "0,0,1.2,30,0,150",
 }
-START_CHOICES = (*STARTS, "custom")
 # e* 0.77 m in front of the target, turned so that the hand camera sees it as 5d's goal image
 # (0,0,0.75,0,0,0): t_x_e* = (e_x_c o c*_x_t)^-1.
 STATIONING = "0,0.06,-0.77,0,0,-90"
@@ -49,59 +60,52 @@ def _as_in_5d(name: str, **changes) -> Param:
 
 
 PARAMS = (
-    Param(
+    Param.choice(
         "setup",
-        "choice",
-        SETUPS[0],
-        "eye-in-hand EOL: the camera on the hand, its mount e_x_c believed; fixed EOL: a "
+        Setup.EYE_IN_HAND_EOL,
+        help="eye-in-hand EOL: the camera on the hand, its mount e_x_c believed; fixed EOL: a "
         "standing camera, its pose 0_x_c believed and the hand from the kinematics; fixed "
         "ECL: the standing camera also sees a marker on the hand",
-        choices=SETUPS,
         live=False,
     ),
-    Param(
+    Param.choice(
         "robot",
-        "choice",
-        "panda",
-        "what moves the hand: the Panda arm, or an ideal Cartesian device",
-        choices=("panda", "ideal"),
+        Robot.PANDA,
+        help="what moves the hand: the Panda arm, or an ideal Cartesian device",
         live=False,
     ),
-    Param(
+    Param.choice(
         "start",
-        "choice",
-        START_CHOICES[0],
-        "where the target is at the start, seen from the hand camera at home: "
+        Start.IMAGE_PATH_CURVES,
+        help="where the target is at the start, seen from the hand camera at home: "
         + "; ".join(f"{k} = {v}" for k, v in STARTS.items())
         + "; custom = custom_start",
-        choices=START_CHOICES,
         live=False,
     ),
-    Param(
+    Param.pose(
         "custom_start",
-        "pose",
-        STARTS["image path curves"],
-        "start = custom: the target in the home camera frame, x,y,z [m], rx,ry,rz [deg], "
+        STARTS[Start.IMAGE_PATH_CURVES],
+        help="start = custom: the target in the home camera frame, x,y,z [m], rx,ry,rz [deg], "
         "R = Rx Ry Rz",
         live=False,
     ),
-    Param(
+    Param.pose(
         "stationing",
-        "pose",
         STATIONING,
-        "the stationing pose t_x_e*: where the end-effector should be in the target's frame",
+        help="the stationing pose t_x_e*: where the end-effector should be in the target's frame",
         live=False,
     ),
     _as_in_5d("side"),
-    Param("k1", "float", 1.0, "rotation gain of (33)", "1/s", 0.0, 10.0, 0.05),
-    Param("k2", "float", 1.0, "translation gain of (34)", "1/s", 0.0, 10.0, 0.05),
-    Param(
+    Param.float("k1", 1.0, low=0.0, high=10.0, step=0.05, unit="1/s",
+                help="rotation gain of (33)"),
+    Param.float("k2", 1.0, low=0.0, high=10.0, step=0.05, unit="1/s",
+                help="translation gain of (34)"),
+    Param.choice(
         "pnp",
-        "choice",
-        "ITERATIVE",
-        "how the pose is estimated from the 4 dots: ITERATIVE (Levenberg-Marquardt from the "
-        "previous estimate) or IPPE_SQUARE (the closed form for a square, afresh each sample)",
-        choices=PNP_METHODS,
+        PnpMethod.ITERATIVE,
+        help="how the pose is estimated from the 4 dots: ITERATIVE (Levenberg-Marquardt from "
+        "the previous estimate) or IPPE_SQUARE (the closed form for a square, afresh each "
+        "sample)",
     ),
     *(_as_in_5d(name) for name in ("period", "delay_frames", "noise_px")),
     _as_in_5d("focal_error", help="relative error of the focal length the estimate uses",
@@ -111,26 +115,10 @@ PARAMS = (
               "on the hand, or the standing camera's pose 0_x_c", group=CAL),
     _as_in_5d("hand_eye_error_deg", help="rotation error of the believed camera mount (about "
               "the same axis as the translation)", group=CAL),
-    Param(
-        "tolerance_mm",
-        "float",
-        0.5,
-        "converged when the estimated position error is below this ...",
-        "mm",
-        1e-6,
-        50.0,
-        0.1,
-    ),  # fmt: skip
-    Param(
-        "tolerance_deg",
-        "float",
-        0.05,
-        "... and the estimated rotation error below this",
-        "deg",
-        1e-6,
-        10.0,
-        0.01,
-    ),  # fmt: skip
+    Param.float("tolerance_mm", 0.5, low=1e-6, high=50.0, step=0.1, unit="mm",
+                help="converged when the estimated position error is below this ..."),
+    Param.float("tolerance_deg", 0.05, low=1e-6, high=10.0, step=0.01, unit="deg",
+                help="... and the estimated rotation error below this"),
     _as_in_5d("max_steps", default=1500),
     _as_in_5d("seed"),
 )  # fmt: skip
@@ -138,7 +126,8 @@ PARAMS = (
 
 def start_pose(params) -> np.ndarray:
     """The target in the home hand-camera frame at the start."""
-    text = params["custom_start"] if params["start"] == "custom" else STARTS[params["start"]]
+    custom = params["start"] == Start.CUSTOM
+    text = params["custom_start"] if custom else STARTS[Start(params["start"])]
     return geo.parse_pose(text)
 
 
@@ -148,7 +137,7 @@ def make_scene(params) -> PoseScene:
     camera = Camera(Intrinsics())
     T_world_target = device.T_world_cam() @ start_pose(params)
     star = geo.parse_pose(params["stationing"])
-    if params["setup"].startswith("eye-in-hand"):
+    if params["setup"] == Setup.EYE_IN_HAND_EOL:
         return PoseScene(device, camera, T_world_target, params["side"], star)
     T_world_ee_star = T_world_target @ star
     centre = np.mean([T_world_target[:3, 3], device.T_world_ee()[:3, 3],
