@@ -106,3 +106,15 @@ def test_choices_and_bools_are_validated() -> None:
     assert read_input(robot, "ideal", "panda").value == "ideal"
     flag = Param("flag", "bool", False, "a flag")
     assert read_input(flag, True, False).value is True
+
+
+def test_a_choice_shows_its_labels_and_hands_the_loop_its_key() -> None:
+    """The dropdown shows "calibrated (2e)"; the loop gets (and compares) the key."""
+    from app.course.runs.ibvs import PARAMS, EstimatedCamera
+
+    param = next(p for p in PARAMS if p.name == "estimated_camera")
+    assert to_widget_value(param, EstimatedCamera.CALIBRATED) == "calibrated (2e)"
+    reading = read_input(param, "calibrated (2e)", EstimatedCamera.ERROR_SLIDERS)
+    assert reading.value is EstimatedCamera.CALIBRATED and not reading.notice
+    assert param.parse("calibrated") is param.parse("calibrated (2e)") is EstimatedCamera.CALIBRATED
+    assert param.describe_range() == "one of error sliders | calibrated"
