@@ -27,7 +27,6 @@ __all__ = [
     "DepthIn",
     "JacobianAt",
     "ResolvedRateIbvs",
-    "ServoFault",
     "pseudo_inverse_solve",
 ]
 
