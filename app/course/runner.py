@@ -200,7 +200,7 @@ class LessonRunner:
     def trace_csv(self) -> str:
         """The run so far as CSV text (safe from any thread)."""
         with self.lock:
-            return self.loop.csv()
+            return self.loop.trace().to_csv()
 
     def send(self, command: Command) -> None:
         """Hand a command to the worker (applied, in order, before its next tick)."""

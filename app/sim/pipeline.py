@@ -303,6 +303,11 @@ class Pipeline(RunState):
         row.update(command.columns)
         return row
 
+    @property
+    def meta(self) -> dict:
+        """The record's metadata (lesson, parameters, seed, beliefs)."""
+        return self.recorder.meta
+
     def run(self) -> Trace:
         """Step until the run stops; the trace of the whole run."""
         while self.step():

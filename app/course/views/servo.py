@@ -31,8 +31,10 @@ VELOCITY_LABELS = ("Tx [m/s]", "Ty [m/s]", "Tz [m/s]", "Ωx [rad/s]", "Ωy [rad/
 
 
 class ServoView:
-    """Makes :class:`~app.course.view.View` s of a loop: ``ServoView()(loop)``, as a loop's
-    ``draw`` (it keeps the renderer of the last loop it drew)."""
+    """Makes :class:`~app.course.view.View` s of an eye-in-hand point pipeline (an
+    :class:`~app.world.scene.EyeInHandScene` world, an
+    :class:`~app.sim.stages.laws.ImageLaw`): ``ServoView()(loop)``, as a loop's ``draw``
+    (it keeps the renderer of the last loop it drew)."""
 
     def __init__(self):
         self.loop = None
@@ -40,14 +42,14 @@ class ServoView:
     def __call__(self, loop) -> View:
         if loop is not self.loop:
             self.loop = loop
-            scene = loop.scene
+            scene = loop.world
             self.renderer = TargetRenderer(scene.camera.intrinsics, scene.points_target)
             self.texture_rgb = np.ascontiguousarray(self.renderer.texture[:, :, ::-1])
         return self.view()
 
     def view(self) -> View:
         loop = self.loop
-        scene = loop.scene
+        scene = loop.world
         device = scene.device
         rec = loop.recorder
         intrinsics = scene.camera.intrinsics
@@ -116,30 +118,30 @@ class ServoView:
         errors = self.loop.recorder.rows["error_norm"]
         if errors:
             return float(errors[-1])
-        proj = self.loop.scene.observe().projection
+        proj = self.loop.world.observe().projection
         if proj.behind.any():
             return float("nan")
-        error = self.loop.controller.desired_px - proj.px
+        error = self.loop.law.controller.desired_px - proj.px
         return float(np.sqrt(np.sum(error * error)))
 
     def metric(self) -> str:
         """The status line's number: ||e|| and the tolerance, or why there is none yet."""
         error = self.error_now()
         if not np.isfinite(error):
-            behind = np.flatnonzero(self.loop.scene.observe().projection.behind)
+            behind = np.flatnonzero(self.loop.world.observe().projection.behind)
             if not self.loop.recorder.rows["error_norm"] and behind.size:
                 return f"‖e‖ undefined: point {int(behind[0])} is behind the camera"
             return "‖e‖ undefined"
-        return f"‖e‖ = {error:.2f} px (tolerance {self.loop.tolerance_px:.3g} px)"
+        return f"‖e‖ = {error:.2f} px (tolerance {self.loop.law.tolerance_px(self.loop.settings):.3g} px)"
 
     def _points_world(self) -> np.ndarray:
-        scene = self.loop.scene
+        scene = self.loop.world
         T = scene.T_world_target
         return scene.points_target @ T[:3, :3].T + T[:3, 3]
 
     def _camera_path(self) -> np.ndarray:
         loop = self.loop
-        scene = loop.scene
+        scene = loop.world
         T_cam_targets = loop.recorder.latest("T_cam_target").reshape(-1, 4, 4)
         now = scene.device.T_world_cam()[:3, 3][None]
         if not len(T_cam_targets):
@@ -157,14 +159,14 @@ class ServoView:
         """
         loop = self.loop
         rec = loop.recorder
-        desired = loop.controller.desired_px
+        desired = loop.law.controller.desired_px
         n = desired.shape[0]
         failed = loop.stopped and not loop.converged
         if len(rec) and not failed:
             T_cam_target = rec.rows["T_cam_target"][-1]
             features = np.asarray(rec.rows["features_px"][-1]).reshape(n, 2)
         else:
-            obs = loop.scene.observe()
+            obs = loop.world.observe()
             T_cam_target, features = obs.T_cam_target, obs.projection.px
         trails = rec.latest("features_px", TRAIL_SAMPLES).reshape(-1, n, 2)
         message = loop.stop_reason if failed else ""
