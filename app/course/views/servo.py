@@ -132,7 +132,8 @@ class ServoView:
             if not self.loop.recorder.rows["error_norm"] and behind.size:
                 return f"‖e‖ undefined: point {int(behind[0])} is behind the camera"
             return "‖e‖ undefined"
-        return f"‖e‖ = {error:.2f} px (tolerance {self.loop.law.tolerance_px(self.loop.settings):.3g} px)"
+        tolerance = self.loop.law.tolerance_px(self.loop.settings)
+        return f"‖e‖ = {error:.2f} px (tolerance {tolerance:.3g} px)"
 
     def _points_world(self) -> np.ndarray:
         scene = self.loop.world
