@@ -15,11 +15,11 @@ import numpy as np
 from app.control import ibvs
 from app.control.endpoint import Endpoint
 from app.core.features import StackedJacobian
-from app.course.lesson import get_lesson
 from app.robot.joint_servo import JointPlant, ZohStep
 from app.sim import architectures
+from lessons.s3_architectures import LESSON
 
-ARCHITECTURES = get_lesson("3-architectures")
+ARCHITECTURES = LESSON
 
 
 # --- 3-architectures -------------------------------------------------------------------------
@@ -38,8 +38,8 @@ def test_direct_fails_when_the_image_velocity_has_the_wrong_sign(check_fails, mo
     lower gain made stable diverges."""
     seen = architectures.ImageTask.rate_screw
 
-    def wrong_sign(self, sense, previous, period):
-        return -seen(self, sense, previous, period)
+    def wrong_sign(self, measured, previous, period):
+        return -seen(self, measured, previous, period)
 
     monkeypatch.setattr(architectures.ImageTask, "rate_screw", wrong_sign)
     check_fails(ARCHITECTURES, "direct-stable-but-slower", "direct-converges")
@@ -63,18 +63,18 @@ def test_the_rate_bound_fails_when_the_model_is_discretised_by_euler(
 def test_ecl_fails_when_it_falls_back_on_the_kinematics(check_fails, monkeypatch) -> None:
     """An ECL task that does not really look at the tool (P from the kinematics, as EOL does)
     ends off target by the calibration error, like EOL."""
-    sense = architectures.PointTask.sense
+    estimate = architectures.PointTask.estimate
 
-    def tool_not_seen(self, arm):
+    def tool_not_seen(self, seen, features):
         if self.endpoint != Endpoint.ECL:
-            return sense(self, arm)
+            return estimate(self, seen, features)
         self.endpoint = Endpoint.EOL
         try:
-            return sense(self, arm)
+            return estimate(self, seen, features)
         finally:
             self.endpoint = Endpoint.ECL
 
-    monkeypatch.setattr(architectures.PointTask, "sense", tool_not_seen)
+    monkeypatch.setattr(architectures.PointTask, "estimate", tool_not_seen)
     check_fails(ARCHITECTURES, "eol-grows-ecl-zero", "ecl-end-mm")
 
 

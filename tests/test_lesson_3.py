@@ -10,9 +10,9 @@ import pytest
 
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
-from app.course.lesson import ParamError, get_lesson
+from app.course.lesson import ParamError
 from app.course.runs import architectures as runs
-from app.course.runs.architectures import Structure, Task
+from app.course.runs.architectures import Task
 from app.course.views import architectures as views
 from app.course.views.architectures import Diagram
 from app.robot.joint_servo import panda_joint_plant
@@ -21,12 +21,15 @@ from app.sim.architectures import (
     DynamicPanda,
     PointTask,
     RunSettings,
+    Structure,
+    architecture_metrics,
     resolve_min_norm,
 )
+from app.sim.stages.joint_dynamics import JointArm
+from app.sim.trace import load
+from lessons.s3_architectures import LESSON
 from lessons.s3_architectures.loop import run_headless
 from tools import diagrams
-
-LESSON = get_lesson("3-architectures")
 
 
 def test_the_tool_point_is_the_panda_tcp() -> None:
@@ -71,27 +74,31 @@ def test_look_at_points_the_optical_axis() -> None:
 
 def test_image_rate_estimate_is_the_camera_velocity() -> None:
     """J^+ (f_k - f_k-1) / T recovers the camera screw that moved the image (to O(T))."""
-    loop = LESSON.build(LESSON.resolve({"task": "ibvs"}))
-    run = loop.state["run"]
+    run = LESSON.build(LESSON.resolve({"task": "ibvs"}))
     task, arm = run.task, run.arm
-    before = task.sense(arm)
+    before = run.measure_now()
     dq = np.array([0.05, -0.03, 0.02, 0.04, -0.02, 0.03, 0.01])  # [rad/s]
     J_ee = pin.computeFrameJacobian(arm.model, arm.data, arm.q, arm.ee_id, pin.LOCAL)
     v_true = geo.adjoint(geo.inverse(arm.T_ee_cam)) @ J_ee @ dq  # the camera's own screw
     dt = 1e-5
     arm.set_q(arm.q + dq * dt)
-    after = task.sense(arm)
+    after = run.measure_now()
     v_hat = task.rate_screw(after, before, dt)
     np.testing.assert_allclose(v_hat, v_true, atol=1e-5 * np.abs(v_true).max() + 1e-9)
 
 
 def test_ecl_sees_the_true_distance_and_eol_the_calibrated_one() -> None:
     arm = DynamicPanda()
+    world = JointArm(arm, panda_joint_plant(arm.model, arm.q), 1e-3)
     T = geo.look_at(runs.FIXED_CAMERA_EYE, runs.FIXED_CAMERA_LOOK_AT)
     wrong = geo.make_pose(geo.rotation_xyz(0.01, -0.02, 0.015), [0.01, 0.02, -0.005]) @ T
     cam = Camera(Intrinsics())
-    ecl = PointTask(runs.S_WORLD, cam, T, wrong, "ECL").sense(arm)
-    eol = PointTask(runs.S_WORLD, cam, T, wrong, "EOL").sense(arm)
+
+    def measured(endpoint: str):
+        task = PointTask(runs.S_WORLD, cam, T, wrong, endpoint)
+        return task.estimate(task.sense(world), {})
+
+    ecl, eol = measured("ECL"), measured("EOL")
     true = 1e3 * np.linalg.norm(arm.P_world() - runs.S_WORLD)
     assert ecl.norm == pytest.approx(true, rel=1e-12) and ecl.true_error_mm == pytest.approx(true)
     S_hat = wrong @ geo.inverse(T) @ np.r_[runs.S_WORLD, 1.0]
@@ -99,10 +106,16 @@ def test_ecl_sees_the_true_distance_and_eol_the_calibrated_one() -> None:
 
 
 def test_run_settings_refuse_nonsense() -> None:
-    with pytest.raises(ValueError, match="structure"):
-        RunSettings(structure="hybrid")
+    run = LESSON.build(LESSON.defaults())
+    with pytest.raises(ValueError, match="hybrid"):
+        run.structure = "hybrid"
+    assert run.structure is Structure.LOOK_AND_MOVE
     with pytest.raises(ValueError, match="camera period"):
-        RunSettings(camera_steps=0)
+        RunSettings(period=0.4e-3, joint_period=1e-3)
+    with pytest.raises(ValueError, match="camera period"):
+        run.settings.camera_steps = 0
+    run.settings.camera_steps = 33
+    assert run.settings.period == 33 * run.settings.joint_period
 
 
 def test_parameters_and_their_effects() -> None:
@@ -120,8 +133,7 @@ def test_parameters_and_their_effects() -> None:
 def test_camera_rate_is_a_whole_number_of_joint_periods_and_live() -> None:
     params = LESSON.resolve({"camera_rate_hz": 30.0})
     loop = LESSON.build(params)
-    run = loop.state["run"]
-    assert run.settings.camera_steps == 33 and loop.settings.period == pytest.approx(0.033)
+    assert loop.settings.camera_steps == 33 and loop.settings.period == pytest.approx(0.033)
     loop.step()
     LESSON.configure(loop, {**params, "camera_rate_hz": 100.0})
     loop.step()
@@ -132,10 +144,11 @@ def test_camera_rate_is_a_whole_number_of_joint_periods_and_live() -> None:
 def test_live_hand_eye_error_reaches_the_point_task() -> None:
     params = LESSON.resolve({"task": "point"})
     loop = LESSON.build(params)
-    task = loop.state["run"].task
-    assert runs.eol_offset_mm(task) < 1e-9
+    task = loop.task
+    assert task.eol_offset_mm < 1e-9
     LESSON.configure(loop, {**params, "hand_eye_error_mm": 20.0})
-    assert runs.eol_offset_mm(task) == pytest.approx(20.0, rel=1e-12)  # pure translation
+    assert task.eol_offset_mm == pytest.approx(20.0, rel=1e-12)  # pure translation
+    assert loop.metrics()["eol_offset_mm"] == task.eol_offset_mm  # at once, before a sample
 
 
 def test_direct_and_look_and_move_start_with_the_same_torque() -> None:
@@ -145,8 +158,8 @@ def test_direct_and_look_and_move_start_with_the_same_torque() -> None:
     direct = LESSON.build(LESSON.resolve({"task": "point", "structure": "direct"}))
     lam.step()
     direct.step()
-    tau_lam = lam.state["run"].joint_logs[0].tau[0]
-    tau_dir = direct.state["run"].joint_logs[0].tau[0]
+    tau_lam = lam.joint_history().tau[0]
+    tau_dir = direct.joint_history().tau[0]
     np.testing.assert_allclose(tau_dir, tau_lam, rtol=1e-5, atol=1e-6)
 
 
@@ -249,6 +262,86 @@ def test_a_run_is_deterministic() -> None:
     a = run_headless(task="ibvs", max_time_s=1.0)
     b = run_headless(task="ibvs", max_time_s=1.0)
     assert a.csv() == b.csv()
-    assert isinstance(a.state["run"], ArchitectureRun)
-    plant = panda_joint_plant(a.state["run"].arm.model, a.state["run"].arm.home)
-    np.testing.assert_array_equal(plant.inertia, a.state["run"].plant.inertia)
+    assert isinstance(a, ArchitectureRun)
+    plant = panda_joint_plant(a.arm.model, a.arm.home)
+    np.testing.assert_array_equal(plant.inertia, a.plant.inertia)
+
+
+def test_the_record_is_one_trace_and_its_metrics_come_back_from_a_file(tmp_path) -> None:
+    """One camera sample per row (t, the errors, q, the applied command, the features, the
+    tool and camera paths); the metrics of the trace read back equal the run's."""
+    for over in ({"task": "point", "hand_eye_error_mm": 10.0},
+                 {"task": "ibvs", "structure": "direct"}):  # fmt: skip
+        loop = run_headless(**over)
+        trace = loop.trace()
+        assert trace.kind == "architecture" and len(trace) == loop.k
+        assert trace.q.shape == trace.command.shape == (len(trace), 7)
+        np.testing.assert_array_equal(trace.q[0], loop.arm.home)
+        np.testing.assert_array_equal(np.diff(trace.t) > 0, True)
+        for suffix in (".npz", ".csv"):
+            back = load(trace.save(tmp_path / f"run{suffix}"))
+            assert architecture_metrics(back) == loop.metrics(), suffix
+
+
+def test_the_command_column_is_what_the_act_stage_applied() -> None:
+    """Look-and-move records the joint servo's reference dq_ref (its first joint-rate
+    torque is Kd dq_ref from rest); direct the torques it held; a stopping sample 0."""
+    lam = LESSON.build(LESSON.resolve({"task": "point"}))
+    direct = LESSON.build(LESSON.resolve({"task": "point", "structure": "direct"}))
+    for loop in (lam, direct):
+        loop.step()
+        loop.step()
+    kd = lam.gains.kd
+    np.testing.assert_allclose(lam.joint_history().tau[0], kd * lam.rows["command"][0])
+    held = direct.joint_history().tau
+    np.testing.assert_array_equal(held[direct.settings.camera_steps], direct.rows["command"][1])
+    assert lam.rows["direct"] == [0.0, 0.0] and direct.rows["direct"] == [1.0, 1.0]
+    done = run_headless(task="point")
+    assert done.converged and not np.any(done.rows["command"][-1])
+
+
+def test_the_structure_swaps_between_two_samples_and_the_state_stays() -> None:
+    """Direct after look-and-move differentiates the last look-and-move sample (v_hat is not
+    0 at its first sample); look-and-move after direct starts its servo where the arm is."""
+    run = LESSON.build(LESSON.resolve({"task": "ibvs", "camera_rate_hz": 100.0}))
+    for _ in range(10):
+        run.step()
+    previous = run.task_law.previous
+    run.structure = Structure.DIRECT
+    assert run.task_law.previous is previous  # kept
+    s, task = run.settings, run.task
+    now = run.measure_now()
+    v_hat = task.rate_screw(now, previous, s.period)
+    assert np.linalg.norm(v_hat) > 1e-3
+    tau = (
+        s.direct_gain_scale
+        * run.gains.kd
+        * resolve_min_norm(run.arm, task.screw(now, s.gain) - v_hat, task.frame(run.arm))
+    )
+    t = run.t
+    run.step()
+    limit = run.plant.torque_limit
+    np.testing.assert_allclose(run.rows["command"][-1], np.clip(tau, -limit, limit), rtol=1e-12)
+    assert run.rows["t"][-1] == t and run.rows["direct"][-2:] == [0.0, 1.0]
+    run.structure = Structure.LOOK_AND_MOVE
+    np.testing.assert_array_equal(run.world.q_ref, run.sim.q)
+    assert run.step() and run.rows["direct"][-1] == 0.0
+    assert run.run().kind == "architecture" and run.converged
+
+
+def test_the_latency_line_delays_the_command_by_whole_samples() -> None:
+    """delay_frames = 1: the arm, at rest at home, holds still for the first period; then it
+    does what the undelayed run did in its first (the command of sample 0, at the same q)."""
+    now = LESSON.build(LESSON.defaults())
+    late = LESSON.build(LESSON.defaults())
+    late.settings.delay_frames = 1.0
+    for _ in range(3):
+        now.step()
+        late.step()
+    q_now, q_late = np.array(now.rows["q"]), np.array(late.rows["q"])
+    np.testing.assert_array_equal(q_late[1], q_late[0])
+    np.testing.assert_array_equal(late.rows["command"][0], np.zeros(7))
+    np.testing.assert_array_equal(late.rows["command"][1], now.rows["command"][0])
+    np.testing.assert_array_equal(q_late[2], q_now[1])
+    assert late.rows["error"][2] == now.rows["error"][1] > now.rows["error"][2]
+    assert late.run().stop_reason == "converged"

@@ -1,7 +1,7 @@
 """Sanderson and Weiss's two questions as runnable loops on the Panda (tutorial Section III).
 
-**Hierarchical or direct?** At each camera sample (period ``T``) vision gives a task error
-``e`` and the visual law its camera (or tool) screw ``u``; then either
+**Hierarchical or direct?** (:class:`Structure`) At each camera sample (period ``T``) vision
+gives a task error ``e`` and the visual law its camera (or tool) screw ``u``; then either
 
 * **dynamic look-and-move** (Figs. 3, 4): ``u`` goes to the robot's resolved-rate interface
   (:meth:`~app.robot.devices.PandaArm.joint_velocities`: damped least squares, posture pull in the
@@ -19,10 +19,15 @@
   of two images and the loop is closed only at the camera rate. The robot's kinematic model
   (the Jacobian at the measured ``q``) is used by both.
 
-The arm is the plant of :mod:`app.robot.joint_servo` (decoupled joints, inertia from the Panda's
-model) under the Panda's kinematics (:class:`DynamicPanda`); :class:`JointStepRun` is the
-joint servo alone. A run has converged when the error is within tolerance *and* the task
-frame (camera or tool point) is at rest.
+:class:`ArchitectureRun` is the pipeline (:mod:`app.sim.pipeline`) composed of the task's
+sense and estimate, the task's law (:class:`~app.sim.stages.joint_dynamics.TaskLaw`, or
+:class:`~app.sim.stages.joint_dynamics.VelocityError` around it for direct) and the act of the
+structure (:class:`~app.sim.stages.joint_dynamics.JointServoRate` or
+:class:`~app.sim.stages.joint_dynamics.HeldTorque`), on the plant of
+:mod:`app.robot.joint_servo` (decoupled joints, inertia from the Panda's model) under the Panda's
+kinematics (:class:`DynamicPanda`). The structure may change between two samples. A run has
+converged when the error is within tolerance *and* the task frame is at rest.
+:class:`JointStepRun` is the joint servo alone (a scene in time: no camera, no law).
 
 **Error in the image or in 3D?** :class:`ImageTask` is the 4-point eye-in-hand IBVS of eq (55);
 :class:`PointTask` brings the tool point P to a stationing point S seen by a fixed camera,
@@ -35,53 +40,72 @@ out of time stops the run with a readable ``stop_reason``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
+from app.control.endpoint import Endpoint
 from app.control.ibvs import ResolvedRateIbvs, pseudo_inverse_solve
 from app.core import geometry as geo
 from app.core.camera import Camera
+from app.core.choice import Choice
 from app.core.fault import ServoFault
 from app.core.features import jacobian_camera_motion
 from app.robot.devices import PandaArm
 from app.robot.joint_servo import (
     JointLog,
     JointPlant,
-    JointSim,
     PdGains,
     damping_ratio,
-    design_pd,
     natural_frequency,
     overshoot,
     peak_time,
     phi_functions,
     step_response,
 )
-from app.sim.pipeline import RunState
+from app.sim.pipeline import LoopSettings, Pipeline, RunState, Seen
+from app.sim.stages.extract import ProjectionWithNoise
+from app.sim.stages.joint_dynamics import (
+    DIVERGED_RATIO,
+    SETTLED_SPEED,
+    HeldTorque,
+    JointArm,
+    JointServoRate,
+    Measured,
+    TaskLaw,
+    VelocityError,
+    resolve_min_norm,
+)
+from app.sim.trace import Trace
 from app.world.scene import EyeInHandScene
 
 __all__ = [
-    "ENDPOINTS",
-    "STRUCTURES",
+    "ARCHITECTURE_COLUMNS",
+    "DIVERGED_RATIO",
+    "SETTLED_SPEED",
     "ArchitectureRun",
     "DynamicPanda",
     "ImageTask",
     "JointStepRun",
+    "Measured",
     "PointTask",
     "RunSettings",
-    "Sense",
+    "Structure",
+    "architecture_metrics",
     "direct_loop_matrix",
     "direct_period_limit",
     "direct_spectral_radius",
     "resolve_min_norm",
 ]
 
-STRUCTURES = ("look-and-move", "direct")
-ENDPOINTS = ("EOL", "ECL")
-SETTLED_SPEED = (0.002, 0.02)  # [m/s, rad/s] converged only when the task frame is this slow
-DIVERGED_RATIO = 20.0  # an error this many times the first one has diverged
+
+class Structure(Choice):
+    """Hierarchical or direct (the first of Sanderson and Weiss's two questions)."""
+
+    LOOK_AND_MOVE = "look-and-move"  # vision gives joint velocity set-points (Figs. 3, 4)
+    DIRECT = "direct"  # vision computes the joint torques (Figs. 5, 6)
 
 
 class DynamicPanda(PandaArm):
@@ -113,15 +137,6 @@ class DynamicPanda(PandaArm):
         """The base, the joint origins and the tool point (9,3) [m]: a stick figure."""
         points = [np.zeros(3)] + [self.data.oMi[j].translation.copy() for j in range(1, 8)]
         return np.array([*points, self.P_world()])
-
-
-def resolve_min_norm(arm: PandaArm, screw: np.ndarray, T_ee_frame: np.ndarray) -> np.ndarray:
-    """``J^T (J J^T + d^2 I)^-1 screw`` [rad/s]: joint velocities realising ``screw`` (in the
-    frame at ``T_ee_frame``) with minimum norm; linear in ``screw`` (no posture term, no limit
-    scaling), ``d`` the arm's damping."""
-    J_ee = pin.computeFrameJacobian(arm.model, arm.data, arm.q, arm.ee_id, pin.LOCAL)
-    J = geo.adjoint(geo.inverse(T_ee_frame)) @ J_ee
-    return J.T @ np.linalg.solve(J @ J.T + arm.damping**2 * np.eye(6), screw)
 
 
 def direct_loop_matrix(g: float, beta: float, x: float) -> np.ndarray:
@@ -181,19 +196,14 @@ def direct_period_limit(
     return low
 
 
-@dataclass
-class Sense:
-    """What vision gives at one camera sample."""
-
-    signal: np.ndarray  # what is measured: f (image plane [m], stacked) or E (world [m])
-    norm: float  # ||e|| in the task's display unit (px or mm)
-    true_error_mm: float = float("nan")  # PointTask: the true ||P - S|| [mm]
-    features_px: np.ndarray | None = None  # what is drawn in the camera image (N,2)
+# --- the tasks: stages 1 and 3, and what the laws ask of them ------------------------------
 
 
 class ImageTask:
     """Eye-in-hand IBVS with four points, eq (55): ``u = K J^+ (f_d - f)``, a camera screw.
 
+    Stage 1 (:meth:`sense`): the hand camera's true projections; stage 3 (:meth:`estimate`):
+    the error in pixels and the features on the image plane through the believed intrinsics.
     ``T_ee_cam_estimated`` is the believed hand-eye pose the screw is resolved with.
     """
 
@@ -208,11 +218,14 @@ class ImageTask:
         self.scene = scene
         self.controller = controller
         self.T_ee_cam_estimated = np.array(T_ee_cam_estimated, dtype=float)
-        self._px = np.empty((0, 2))  # the latest measured features [px] and true depths [m]
-        self._depth = np.empty(0)
 
-    def sense(self, arm: DynamicPanda) -> Sense:
-        proj = self.scene.observe().projection
+    @property
+    def n_points(self) -> int:
+        return self.scene.points_target.shape[0]
+
+    def sense(self, world) -> Seen:
+        obs = self.scene.observe()
+        proj = obs.projection
         if proj.behind.any():
             i = int(np.flatnonzero(proj.behind)[0])
             raise ServoFault(f"point {i} went behind the camera (z = {proj.depth[i]:.3f} m)")
@@ -220,31 +233,40 @@ class ImageTask:
             i = int(np.flatnonzero(proj.outside)[0])
             u, v = proj.px[i]
             raise ServoFault(f"feature {i} left the image at ({u:.0f}, {v:.0f}) px")
+        return Seen(obs.T_cam_target, {"target": proj}, {"T_world_cam": obs.T_world_cam})
+
+    def estimate(self, seen: Seen, features: dict[str, np.ndarray]) -> Measured:
+        """``||f_d - f||`` [px] of the measured features; ``f`` on the image plane [m]
+        (believed intrinsics) and the true depths, for the law."""
         c = self.controller
-        e_px = c.desired_px - proj.px
-        self._px, self._depth = proj.px, proj.depth
-        uv = c.intrinsics.px_to_image(proj.px)
-        return Sense(
+        px = features["target"]
+        e_px = c.desired_px - px
+        uv = c.intrinsics.px_to_image(px)
+        return Measured(
             signal=uv.reshape(-1),
             norm=float(np.sqrt(np.sum(e_px * e_px))),
-            features_px=proj.px,
+            px=px,
+            depth=seen.projections["target"].depth,
         )
+
+    def meta(self) -> dict:
+        return {}
 
     def frame(self, arm: DynamicPanda) -> np.ndarray:
         return self.T_ee_cam_estimated
 
-    def screw(self, sense: Sense, gain: float) -> np.ndarray:
+    def screw(self, measured: Measured, gain: float) -> np.ndarray:
         """Eq (55), the camera screw [m/s, rad/s] in the (believed) camera frame."""
         self.controller.settings.gain = gain
-        return self.controller.command(self._px, self._depth)
+        return self.controller.command(measured.px, measured.depth)
 
-    def rate_screw(self, sense: Sense, previous: Sense, period: float) -> np.ndarray:
+    def rate_screw(self, measured: Measured, previous: Measured, period: float) -> np.ndarray:
         """The camera screw that explains the image motion between two samples:
         ``J^+ (f_k - f_{k-1}) / T`` with the current Jacobian (camera-motion sign)."""
         J = jacobian_camera_motion(
-            sense.signal.reshape(-1, 2), self._depth, self.controller.intrinsics.focal_m
+            measured.signal.reshape(-1, 2), measured.depth, self.controller.intrinsics.focal_m
         )
-        v, _ = pseudo_inverse_solve(J, (sense.signal - previous.signal) / period)
+        v, _ = pseudo_inverse_solve(J, (measured.signal - previous.signal) / period)
         return v
 
 
@@ -254,7 +276,7 @@ class PointTask:
     The camera measures 3D points in its own frame exactly (the reconstruction of Section
     IV-C is not the topic here); what the controller gets wrong is the camera's pose in the
     world, ``T_world_cam_estimated`` (the camera-to-base, "eye-to-hand", calibration). The
-    error, in world coordinates [m]:
+    error (:meth:`estimate`), in world coordinates [m]:
 
     * EOL, eq (21): ``E = x_e(^eP) - x_c_hat(^cS)``: P from the kinematics, S through the
       believed camera pose;
@@ -270,6 +292,7 @@ class PointTask:
     """
 
     unit = "mm"
+    n_points = 2  # S, then P, in the fixed camera's image
 
     def __init__(
         self,
@@ -279,13 +302,11 @@ class PointTask:
         T_world_cam_estimated: np.ndarray,
         endpoint: str,
     ):
-        if endpoint not in ENDPOINTS:
-            raise ValueError(f"endpoint must be one of {ENDPOINTS}, got {endpoint!r}")
         self.S_world = np.asarray(S_world, dtype=float)
         self.camera = camera
         self.T_world_cam = np.array(T_world_cam, dtype=float)
         self.T_world_cam_estimated = np.array(T_world_cam_estimated, dtype=float)
-        self.endpoint = endpoint
+        self.endpoint = Endpoint(endpoint)
         self.R_start: np.ndarray | None = None  # the hand orientation to hold (as measured)
 
     @property
@@ -294,53 +315,85 @@ class PointTask:
         S_cam = geo.transform_points(geo.inverse(self.T_world_cam), self.S_world[None])
         return geo.transform_points(self.T_world_cam_estimated, S_cam)[0]
 
-    def sense(self, arm: DynamicPanda) -> Sense:
+    @property
+    def eol_offset_mm(self) -> float:
+        """Where EOL must end, analytically: ``||x_c_hat(^cS) - S||`` [mm] (eq 21 at E = 0)."""
+        return 1e3 * float(np.linalg.norm(self.S_believed_world - self.S_world))
+
+    def sense(self, world) -> Seen:
+        """What the fixed camera sees (S and P in its frame, exactly; their pixels; the tool's
+        orientation) and what the arm's kinematics give (P and the hand's orientation)."""
+        arm = world.arm
         P_world = arm.P_world()
         T_cam_world = geo.inverse(self.T_world_cam)
         S_cam, P_cam = geo.transform_points(T_cam_world, np.array([self.S_world, P_world]))
         proj = self.camera.project(np.array([S_cam, P_cam]))
         names = ("the stationing point S", "the tool point P")
-        watched = 2 if self.endpoint == "ECL" else 1  # EOL never looks at the tool
+        watched = 2 if self.endpoint == Endpoint.ECL else 1  # EOL never looks at the tool
         for i in range(watched):
             if proj.behind[i] or proj.outside[i]:
                 raise ServoFault(f"{names[i]} is out of the fixed camera's view")
+        R_world_ee = arm.T_world_ee()[:3, :3]
+        extra = {
+            "S_cam": S_cam,
+            "P_cam": P_cam,
+            "R_cam_ee": T_cam_world[:3, :3] @ R_world_ee,  # the tool, as the camera sees it
+            "P_world": P_world,  # the kinematics' (a perfect model: the true one)
+            "R_world_ee": R_world_ee,
+        }
+        T_cam_S = geo.make_pose(T_cam_world[:3, :3], S_cam)  # a world-aligned frame at S
+        return Seen(T_cam_S, {"points": proj}, extra)
+
+    def estimate(self, seen: Seen, features: dict[str, np.ndarray]) -> Measured:
+        """``[E; phi]`` (eq 21 or 24, and the held orientation) through the believed camera
+        pose; ``||E||`` [mm] and the true ``||P - S||`` [mm]."""
+        x = seen.extra
         R_hat = self.T_world_cam_estimated[:3, :3]
-        if self.endpoint == "EOL":
-            E = P_world - geo.transform_points(self.T_world_cam_estimated, S_cam[None])[0]
-            R = arm.T_world_ee()[:3, :3]
+        if self.endpoint == Endpoint.EOL:
+            E = x["P_world"] - geo.transform_points(self.T_world_cam_estimated, x["S_cam"][None])[0]
+            R = x["R_world_ee"]
         else:
-            E = R_hat @ (P_cam - S_cam)
-            R = R_hat @ (T_cam_world[:3, :3] @ arm.T_world_ee()[:3, :3])  # the tool, as seen
+            E = R_hat @ (x["P_cam"] - x["S_cam"])
+            R = R_hat @ x["R_cam_ee"]
         if self.R_start is None:
             self.R_start = R.copy()
         phi = geo.rotation_to_angle_axis(R @ self.R_start.T)
-        return Sense(
+        return Measured(
             signal=np.concatenate([E, phi]),
             norm=1e3 * float(np.linalg.norm(E)),
-            true_error_mm=1e3 * float(np.linalg.norm(P_world - self.S_world)),
-            features_px=proj.px,
+            true_error_mm=1e3 * float(np.linalg.norm(x["P_world"] - self.S_world)),
         )
+
+    def meta(self) -> dict:
+        return {"eol_offset_mm": self.eol_offset_mm}
 
     def frame(self, arm: DynamicPanda) -> np.ndarray:
         """A frame at P with world-aligned axes, as seen from the hand (this instant)."""
         return geo.make_pose(arm.T_world_ee()[:3, :3].T, arm.P_ee)
 
-    def screw(self, sense: Sense, gain: float) -> np.ndarray:
+    def screw(self, measured: Measured, gain: float) -> np.ndarray:
         """``[u3; Omega] = -K [E; phi]`` [m/s, rad/s] (eqs 21, 24; orientation held)."""
-        return -gain * sense.signal
+        return -gain * measured.signal
 
-    def rate_screw(self, sense: Sense, previous: Sense, period: float) -> np.ndarray:
+    def rate_screw(self, measured: Measured, previous: Measured, period: float) -> np.ndarray:
         """``([E; phi]_k - [E; phi]_{k-1}) / T``: the motion of the tool seen in two samples."""
-        return (sense.signal - previous.signal) / period
+        return (measured.signal - previous.signal) / period
+
+
+# --- the run ---------------------------------------------------------------------------------
 
 
 @dataclass
-class RunSettings:
-    """The knobs of a run; any may change between two camera samples."""
+class RunSettings(LoopSettings):
+    """The knobs of a run; any may change between two camera samples. ``period`` is the
+    camera period T [s], a whole number of joint periods: set it through ``camera_steps``.
+    The pipeline's ``delay_frames`` and ``noise_px`` act as in every loop (0 by default);
+    the convergence threshold is ``tolerance``, in the task's unit (``tolerance_px`` is not
+    used)."""
 
-    structure: str = "look-and-move"  # look-and-move | direct
+    period: float = 0.04  # T [s] = camera_steps joint periods
+    max_steps: int = 10**12  # the run ends by its own time limit (max_time_s)
     gain: float = 1.0  # K [1/s] of the visual law
-    camera_steps: int = 40  # joint periods per camera period (T = camera_steps h)
     joint_period: float = 1e-3  # h [s]
     joint_bandwidth_hz: float = 10.0  # wn / 2 pi of each closed joint loop
     joint_zeta: float = 0.7  # damping ratio of each closed joint loop
@@ -349,33 +402,44 @@ class RunSettings:
     max_time_s: float = 20.0  # [s] the run gives up after this
 
     @property
-    def camera_period(self) -> float:
-        """T [s]."""
-        return self.camera_steps * self.joint_period
+    def camera_steps(self) -> int:
+        """Joint periods per camera period (T = camera_steps h)."""
+        return int(round(self.period / self.joint_period))
+
+    @camera_steps.setter
+    def camera_steps(self, steps: int) -> None:
+        if steps < 1:
+            raise ValueError("a camera period is at least one joint period")
+        self.period = steps * self.joint_period
 
     def __post_init__(self) -> None:
-        if self.structure not in STRUCTURES:
-            raise ValueError(f"structure must be one of {STRUCTURES}, got {self.structure!r}")
         if self.camera_steps < 1:
             raise ValueError("a camera period is at least one joint period")
 
 
-@dataclass
-class Record:
-    """Camera-rate samples of a run (lists, one entry per sample)."""
-
-    t: list = field(default_factory=list)  # [s]
-    error: list = field(default_factory=list)  # ||e|| [task unit]
-    true_error_mm: list = field(default_factory=list)
-    q: list = field(default_factory=list)  # [rad]
-    command: list = field(default_factory=list)  # dq_ref [rad/s] or tau [N m]
-    features_px: list = field(default_factory=list)
-    tool_world: list = field(default_factory=list)  # [m] the tool point P
-    cam_world: list = field(default_factory=list)  # [m] the (eye-in-hand) camera centre
+ARCHITECTURE_COLUMNS = (  # the record of one camera sample (after t), in this order
+    "error",  # ||e|| [task unit: px or mm]
+    "true_error_mm",  # the point task: the true ||P - S|| [mm] (NaN for the image task)
+    "q",  # [rad] the joints
+    "command",  # dq_ref [rad/s] (look-and-move) or tau [N m] (direct) applied; 0 at the end
+    "features_px",  # what is drawn in the camera image [px]
+    "tool_world",  # [m] the tool point P
+    "cam_world",  # [m] the (eye-in-hand) camera centre
+    "direct",  # 1 when the sample ran under direct visual servo (its command is a torque)
+)
 
 
-class ArchitectureRun(RunState):
-    """One task under one structure: :meth:`step` is one camera period (see the module doc)."""
+class ArchitectureRun(Pipeline):
+    """One task under one structure: :meth:`step` is one camera period (see the module doc).
+
+    The pipeline of the task's sense and estimate (``task``), the measured pixels
+    (:class:`~app.sim.stages.extract.ProjectionWithNoise`), the law and the act of
+    ``structure``, on the world :class:`~app.sim.stages.joint_dynamics.JointArm`. Assigning
+    :attr:`structure` swaps the law and the act between two samples; the arm, the joint
+    servo's set-point, the first error and the previous sample stay. The record is one
+    :class:`~app.sim.trace.Trace` of kind ``architecture`` (:data:`ARCHITECTURE_COLUMNS`;
+    :func:`architecture_metrics`).
+    """
 
     def __init__(
         self,
@@ -383,160 +447,145 @@ class ArchitectureRun(RunState):
         plant: JointPlant,
         task: ImageTask | PointTask,
         settings: RunSettings,
+        structure: str = Structure.LOOK_AND_MOVE,
+        meta: dict | None = None,
+        draw: Callable[[ArchitectureRun], Any] | None = None,
     ):
-        self.arm = arm
-        self.plant = plant
+        world = JointArm(arm, plant, settings.joint_period)
         self.task = task
-        self.settings = settings
-        self.sim = JointSim(plant, arm.q.copy(), settings.joint_period)
-        self.q_ref = arm.q.copy()  # the joint servo's set-point [rad]
-        self.record = Record()
-        self.joint_logs: list[JointLog] = []
-        self.previous: Sense | None = None
-        self.first_norm: float | None = None
-        self.stop_reason: str | None = None
-        self.torque_saturated = False
-        self.stopped_at_limit: set[int] = set()
-        self.k = 0  # camera samples taken
+        self.task_law = TaskLaw(world, task)
+        self._structure = Structure(structure)
+        law, act = self._stages(self._structure, settings)
+        n = plant.n
+        shapes = {"error": (), "true_error_mm": (), "q": (n,), "command": (n,),
+                  "features_px": (2 * task.n_points,), "tool_world": (3,), "cam_world": (3,),
+                  "direct": ()}  # fmt: skip
+        super().__init__(
+            world=world,
+            sense=task,
+            extract=ProjectionWithNoise(),
+            estimate=task,
+            law=law,
+            act=act,
+            settings=settings,
+            columns={name: shapes[name] for name in ARCHITECTURE_COLUMNS},
+            meta=meta,
+            draw=draw,
+            kind="architecture",
+        )
+
+    def _stages(self, structure: Structure, settings: RunSettings):
+        if structure == Structure.DIRECT:
+            return VelocityError(self.task_law), HeldTorque(self.task, settings)
+        return self.task_law, JointServoRate(self.task, settings)
 
     @property
-    def gains(self) -> PdGains:
-        s = self.settings
-        return design_pd(self.plant, s.joint_bandwidth_hz, s.joint_zeta)
+    def structure(self) -> Structure:
+        return self._structure
+
+    @structure.setter
+    def structure(self, structure: str) -> None:
+        self._structure = Structure(structure)
+        self.law, self.act = self._stages(self._structure, self.settings)
 
     @property
     def t(self) -> float:
-        return self.sim.t
+        """The simulated time [s] (the camera period may change during the run)."""
+        return self.world.sim.t
 
-    def step(self) -> bool:
-        """Sample, decide, act for one camera period; False once the run has stopped."""
-        if self.stopped:
-            return False
-        s = self.settings
-        if abs(self.sim.h - s.joint_period) > 1e-15:
-            self.sim.set_period(s.joint_period)
-        arm, task = self.arm, self.task
-        arm.set_q(self.sim.q)
-        try:
-            sense = task.sense(arm)
-        except ServoFault as fault:
-            return self._stop(str(fault))
-        if self.first_norm is None:
-            self.first_norm = max(sense.norm, 1e-12)
-        rec = self.record
-        rec.t.append(self.sim.t)
-        rec.error.append(sense.norm)
-        rec.true_error_mm.append(sense.true_error_mm)
-        rec.q.append(self.sim.q.copy())
-        rec.features_px.append(sense.features_px)
-        rec.tool_world.append(arm.P_world())
-        rec.cam_world.append(arm.T_world_cam()[:3, 3].copy())
-        frame = task.frame(arm)
-        if sense.norm < s.tolerance and self._settled(frame):
-            rec.command.append(np.zeros(self.plant.n))
-            return self._stop("converged")
-        if sense.norm > DIVERGED_RATIO * self.first_norm:
-            rec.command.append(np.zeros(self.plant.n))
-            return self._stop(
-                f"diverged: the error grew to {sense.norm / self.first_norm:.0f} times "
-                "its first value"
-            )
-        if self.sim.t >= s.max_time_s - 1e-9:
-            rec.command.append(np.zeros(self.plant.n))
-            return self._stop(f"not converged after {s.max_time_s:g} s")
+    @property
+    def arm(self) -> DynamicPanda:
+        return self.world.arm
 
-        u = task.screw(sense, s.gain)
-        try:
-            if s.structure == "look-and-move":
-                dq_ref, _ = arm.joint_velocities(u, frame)
-                log, self.q_ref = self.sim.servo(self.gains, self.q_ref, dq_ref, s.camera_steps)
-                rec.command.append(dq_ref)
-            else:
-                v_hat = (
-                    np.zeros(6)
-                    if self.previous is None
-                    else task.rate_screw(sense, self.previous, s.camera_period)
-                )
-                tau = s.direct_gain_scale * self.gains.kd * resolve_min_norm(arm, u - v_hat, frame)
-                log = self.sim.hold_torque(tau, s.camera_steps)
-                self.q_ref = self.sim.q.copy()  # a later switch to the joint servo starts here
-                rec.command.append(np.clip(tau, -self.plant.torque_limit, self.plant.torque_limit))
-        except (ServoFault, np.linalg.LinAlgError) as err:
-            rec.command.append(np.zeros(self.plant.n))
-            return self._stop(f"the control law failed: {err}")
-        self.joint_logs.append(log)
-        self.torque_saturated |= log.saturated
-        self.stopped_at_limit |= set(log.stopped_at_limit)
-        self.previous = sense
-        self.k += 1
-        return True
+    @property
+    def plant(self) -> JointPlant:
+        return self.world.plant
 
-    def frame_speed(self, T_ee_frame: np.ndarray) -> tuple[float, float]:
-        """Speeds [m/s, rad/s] of the task frame (at ``T_ee_frame``) now, from ``J q'``.
+    @property
+    def sim(self):
+        """The joints in time (:class:`~app.robot.joint_servo.JointSim`)."""
+        return self.world.sim
 
-        Converged means: the error is within tolerance *and* the task frame is at rest. The
-        arm may still move in the null space of the task (the elbow's self-motion), which
-        the camera cannot see.
-        """
-        arm = self.arm
-        J_ee = pin.computeFrameJacobian(arm.model, arm.data, arm.q, arm.ee_id, pin.LOCAL)
-        twist = geo.adjoint(geo.inverse(T_ee_frame)) @ (J_ee @ self.sim.qd)
-        return float(np.linalg.norm(twist[:3])), float(np.linalg.norm(twist[3:]))
+    @property
+    def gains(self) -> PdGains:
+        """The joint servo's PD gains now."""
+        return self.world.gains(self.settings)
 
-    def _settled(self, T_ee_frame: np.ndarray) -> bool:
-        linear, angular = self.frame_speed(T_ee_frame)
-        return linear < SETTLED_SPEED[0] and angular < SETTLED_SPEED[1]
+    @property
+    def rows(self) -> dict[str, list]:
+        """The record so far, column by column (lists)."""
+        return self.recorder.rows
 
-    def run(self) -> ArchitectureRun:
-        while self.step():
-            pass
-        return self
+    @property
+    def meta(self) -> dict:
+        """The record's metadata (the course adds its lesson and parameters)."""
+        return self.recorder.meta
 
-    # --- what a run achieved -----------------------------------------------------------
     def joint_history(self) -> JointLog:
         """All joint-rate samples so far, as one log."""
-        logs = self.joint_logs
-        n = self.plant.n
-        if not logs:
-            empty = np.empty((0, n))
-            return JointLog(np.empty(0), empty, empty, empty)
-        return JointLog(
-            np.concatenate([g.t for g in logs]),
-            np.concatenate([g.q for g in logs]),
-            np.concatenate([g.qd for g in logs]),
-            np.concatenate([g.tau for g in logs]),
-        )
+        return self.world.history()
+
+    def measure_now(self) -> Measured | None:
+        """What vision gives of the arm as it is (None if the task cannot be sensed)."""
+        try:
+            seen = self.task.sense(self.world)
+        except ServoFault:
+            return None
+        return self.task.estimate(seen, {k: p.px for k, p in seen.projections.items()})
+
+    def acted(self) -> None:
+        """The sample's ``command`` is what the act stage applied."""
+        if self.act.applied is not None:
+            self.recorder.rows["command"][-1] = self.act.applied
+            self.act.applied = None
+
+    def trace(self) -> Trace:
+        """The record so far; its metadata says what the joints did until now."""
+        self.recorder.meta.update(self.law.meta(self.settings))
+        self.recorder.meta.update(self.world.summary())
+        return super().trace()
 
     def metrics(self) -> dict:
-        """Convergence, time, final errors, how much the error rose, torque peaks."""
-        rec = self.record
-        err = np.asarray(rec.error)
-        out: dict = {
-            "converged": self.converged,
-            "stop_reason": self.stop_reason or "running",
-            "time_s": float(self.sim.t),
-            "camera_samples": len(err),
-            "time_to_converge_s": float(rec.t[-1]) if self.converged else None,
-            "first_error": float(err[0]) if err.size else float("nan"),
-            "final_error": float(err[-1]) if err.size else float("nan"),
-            "error_unit": self.task.unit,
-            "max_error_ratio": float(err.max() / max(err[0], 1e-12)) if err.size else float("nan"),
-            "error_rises": int(np.sum(np.diff(err) > 0.01 * err[0])) if err.size > 1 else 0,
-        }
-        true = np.asarray(rec.true_error_mm)
-        if true.size and np.isfinite(true[-1]):
-            out["final_true_error_mm"] = float(true[-1])
-        history = self.joint_history()
-        out["max_torque_nm"] = float(np.abs(history.tau).max()) if history.tau.size else 0.0
-        out["max_joint_speed_rad_s"] = float(np.abs(history.qd).max()) if history.qd.size else 0.0
-        out["torque_saturated"] = self.torque_saturated
-        out["joints_at_limit"] = sorted(j + 1 for j in self.stopped_at_limit)
-        return out
+        """:func:`architecture_metrics` of the record so far."""
+        return architecture_metrics(self.trace())
+
+
+def architecture_metrics(trace: Trace) -> dict:
+    """What an architecture run achieved: convergence, time, final errors, how much the error
+    rose, the joints' peaks (from the metadata the run writes), and for the point task where
+    EOL must end (``eol_offset_mm``)."""
+    err = trace.error
+    meta = trace.meta
+    converged = trace.stop_reason == "converged"
+    out: dict = {
+        "converged": converged,
+        "stop_reason": trace.stop_reason,
+        "time_s": float(meta["time_s"]),
+        "camera_samples": len(err),
+        "time_to_converge_s": float(trace.t[-1]) if converged else None,
+        "first_error": float(err[0]) if err.size else float("nan"),
+        "final_error": float(err[-1]) if err.size else float("nan"),
+        "error_unit": meta["error_unit"],
+        "max_error_ratio": float(err.max() / max(err[0], 1e-12)) if err.size else float("nan"),
+        "error_rises": int(np.sum(np.diff(err) > 0.01 * err[0])) if err.size > 1 else 0,
+    }
+    true = trace.true_error_mm
+    if true.size and np.isfinite(true[-1]):
+        out["final_true_error_mm"] = float(true[-1])
+    for key in ("max_torque_nm", "max_joint_speed_rad_s", "torque_saturated", "joints_at_limit"):
+        out[key] = meta[key]
+    if "eol_offset_mm" in meta:
+        out["eol_offset_mm"] = meta["eol_offset_mm"]
+    return out
 
 
 class JointStepRun(RunState):
     """The joint servo alone on the arm: joint ``joint`` (0-based) has its set-point stepped
-    by ``step_rad`` [rad] at t = 0, watched for ``duration`` [s]; ``step(dt)`` advances dt."""
+    by ``step_rad`` [rad] at t = 0, watched for ``duration`` [s]; ``step(dt)`` advances dt.
+
+    Not a pipeline: nothing is sensed and no law decides; it is the act stage of
+    look-and-move (the PD servo) given a constant set-point, a scene in time.
+    """
 
     SETTLED = 0.02  # converged: within 2 % of the step at the end
 
@@ -553,15 +602,22 @@ class JointStepRun(RunState):
         self.arm = arm
         self.plant = plant
         self.gains = gains
-        self.sim = JointSim(plant, arm.q.copy(), joint_period)
+        self.joints = JointArm(arm, plant, joint_period)
         self.q0 = arm.q.copy()
         self.joint = int(joint)
         self.step_rad = float(step_rad)
         self.duration = float(duration)
         self.q_ref = self.q0.copy()
         self.q_ref[self.joint] += self.step_rad
-        self.logs: list[JointLog] = []
         self.stop_reason: str | None = None
+
+    @property
+    def sim(self):
+        return self.joints.sim
+
+    @property
+    def logs(self) -> list[JointLog]:
+        return self.joints.logs
 
     @property
     def t(self) -> float:
@@ -572,8 +628,7 @@ class JointStepRun(RunState):
             return
         n = max(1, int(round(dt / self.sim.h)))
         log, _ = self.sim.servo(self.gains, self.q_ref, np.zeros(self.plant.n), n)
-        self.logs.append(log)
-        self.arm.set_q(self.sim.q)
+        self.joints.took(log)
         if self.sim.t >= self.duration - 1e-9:
             settled = abs(self.response()[1][-1] - 1.0) < self.SETTLED
             self.stop_reason = (
@@ -582,12 +637,7 @@ class JointStepRun(RunState):
 
     def history(self) -> JointLog:
         """All joint-rate samples so far."""
-        n = self.plant.n
-        if not self.logs:
-            empty = np.empty((0, n))
-            return JointLog(np.empty(0), empty, empty, empty)
-        return JointLog(*(np.concatenate([getattr(g, k) for g in self.logs]) for k in
-                          ("t", "q", "qd", "tau")))  # fmt: skip
+        return self.joints.history()
 
     def response(self) -> tuple[np.ndarray, np.ndarray]:
         """Times [s] and the stepped joint's normalised response ``(q - q0) / step``."""

@@ -284,7 +284,12 @@ class Pipeline(RunState):
             limited |= self.act.act(self.world, piece, fraction * s.period)
         if "limited" in self.recorder.rows:
             self.recorder.rows["limited"][-1] = limited
+        self.acted()
         return True
+
+    def acted(self) -> None:
+        """After stage 5 of a sample: a loop whose act stage decides part of the sample's
+        record (e.g. the joint command it applied) completes the row here; nothing here."""
 
     def _row(self, seen: Seen, features: dict[str, np.ndarray], command: Command) -> dict:
         """This sample's record: what the pipeline knows, then the law's columns."""

@@ -265,12 +265,17 @@ def chord_deviation(path: np.ndarray) -> float:
 
 def metrics(trace: Trace, tolerance_px: float | None = None) -> dict:
     """What a run achieved, by its kind: :func:`image_metrics` (``ibvs``),
-    :func:`pose_metrics` (``pbvs``), each part's prefixed by its label (``pair``), or the last
-    sample's columns (``scene``)."""
+    :func:`pose_metrics` (``pbvs``), :func:`app.sim.architectures.architecture_metrics`
+    (``architecture``), each part's prefixed by its label (``pair``), or the last sample's
+    columns (``scene``)."""
     if trace.kind == "ibvs":
         return image_metrics(trace, tolerance_px)
     if trace.kind == "pbvs":
         return pose_metrics(trace)
+    if trace.kind == "architecture":  # the joint-dynamics loop's own (a sibling module)
+        from app.sim.architectures import architecture_metrics
+
+        return architecture_metrics(trace)
     if trace.kind == "pair":
         out: dict = {}
         for label in trace.meta["parts"]:

@@ -9,9 +9,9 @@ import numpy as np
 
 from app.control.endpoint import Endpoint
 from app.course.lesson import Check, CheckResult, Claim, find_param, resolve_params
-from app.course.runs.architectures import Structure, Task, metrics
+from app.course.runs.architectures import Task, metrics
 from app.robot.joint_servo import overshoot, sampled_equivalent
-from app.sim.architectures import direct_period_limit, direct_spectral_radius
+from app.sim.architectures import Structure, direct_period_limit, direct_spectral_radius
 from lessons.s3_architectures.content import ID, PARAMS
 from lessons.s3_architectures.loop import build, run_headless
 
@@ -19,8 +19,8 @@ from lessons.s3_architectures.loop import build, run_headless
 def _summary(loop) -> str:
     m = metrics(loop)
     unit = m.get("error_unit", "")
-    errors = loop.state["run"].record.error
-    low = float(np.min(errors)) if errors else float("nan")
+    errors = loop.trace().error
+    low = float(np.min(errors)) if errors.size else float("nan")
     return (
         f"{m['stop_reason']} at t = {m['time_s']:.2f} s, error {m['first_error']:.1f} -> "
         f"lowest {low:.3g} -> last {m['final_error']:.3g} {unit}, {m['error_rises']} rises"
@@ -31,8 +31,7 @@ def check_look_and_move_vs_direct() -> CheckResult:
     lam = run_headless(task=Task.IBVS, structure=Structure.LOOK_AND_MOVE)
     direct = run_headless(task=Task.IBVS, structure=Structure.DIRECT)
     d = metrics(direct)
-    run = direct.state["run"]
-    rho = direct_spectral_radius(run.plant, run.gains, 1.0, 1.0, run.settings.camera_period)
+    rho = direct_spectral_radius(direct.plant, direct.gains, 1.0, 1.0, direct.settings.period)
     diverged = "left the image" in d["stop_reason"] or d["max_error_ratio"] > 1.0
     return CheckResult.of(
         f"25 Hz camera, K = 1 1/s, same gains: look-and-move {_summary(lam)}; "
@@ -64,9 +63,8 @@ def check_direct_slower() -> CheckResult:
 
 def check_direct_bound() -> CheckResult:
     probe = build(resolve_params(PARAMS, ID, {"task": Task.IBVS, "structure": Structure.DIRECT}))
-    run = probe.state["run"]
-    limit = direct_period_limit(run.plant, run.gains, 1.0, 1.0)
-    h = run.settings.joint_period
+    limit = direct_period_limit(probe.plant, probe.gains, 1.0, 1.0)
+    h = probe.settings.joint_period
     n_stable = int(np.floor(0.9 * limit / h))
     n_unstable = int(np.ceil(1.1 * limit / h))
     direct = dict(task=Task.IBVS, structure=Structure.DIRECT)

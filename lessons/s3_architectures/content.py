@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from app.control.endpoint import Endpoint
 from app.course.lesson import Equation, Param, Step
-from app.course.runs.architectures import Structure, Task
+from app.course.runs.architectures import JointStepLoop, Task
 from app.course.views.architectures import Diagram
-from app.sim.architectures import JointStepRun
+from app.sim.architectures import Structure
 
 ID = "3-architectures"
 
@@ -139,20 +139,16 @@ EQUATIONS = (
 )
 
 
-def _run(loop):
-    return loop.state["run"]
-
-
 def _stepped_overshoot(loop) -> float:
-    run = _run(loop)
-    if not isinstance(run, JointStepRun) or not run.logs:
+    if not isinstance(loop, JointStepLoop) or not loop.state["run"].logs:
         return 0.0
-    return float(run.response()[1].max() - 1.0)
+    return float(loop.state["run"].response()[1].max() - 1.0)
 
 
 def _true_error(loop) -> float:
-    rec = _run(loop).record
-    return rec.true_error_mm[-1] if rec.true_error_mm else float("nan")
+    if isinstance(loop, JointStepLoop) or not loop.rows["true_error_mm"]:
+        return float("nan")
+    return loop.rows["true_error_mm"][-1]
 
 
 STEPS = (

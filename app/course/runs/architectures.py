@@ -1,12 +1,13 @@
-"""Lesson 3's run: Sanderson and Weiss's structures on a Panda with joint dynamics, as a
-:class:`~app.course.scene_loop.SceneLoop` (tutorial Section III, Figs. 3-6; eqs 21, 24, 55).
+"""Lesson 3's run: Sanderson and Weiss's structures on a Panda with joint dynamics (tutorial
+Section III, Figs. 3-6; eqs 21, 24, 55).
 
-:func:`architecture_loop` builds one run of :mod:`app.sim.architectures` from the lesson's
-parameters: the eye-in-hand four-dot image task (eq 55) or the fixed-camera point task
-(EOL eq 21, ECL eq 24), under dynamic look-and-move or direct visual servo, or the joint
-servo alone stepping one joint. :func:`configure` applies the live parameters at the next
-camera sample; the loop's rows (one per camera sample, or per joint period for the step) are
-the run's CSV; :func:`metrics` is what a headless run reports.
+:func:`architecture_loop` builds from the lesson's parameters the eye-in-hand four-dot image
+task (eq 55) or the fixed-camera point task (EOL eq 21, ECL eq 24), under dynamic
+look-and-move or direct visual servo, as the pipeline
+:class:`~app.sim.architectures.ArchitectureRun` (its record, one ``architecture`` trace, is the
+lesson's CSV); or the joint servo alone stepping one joint, a :class:`JointStepLoop` (rows
+per joint period). :func:`configure` applies the live parameters at the next camera sample;
+:func:`metrics` is what a headless run reports.
 """
 
 from __future__ import annotations
@@ -33,13 +34,12 @@ from app.sim.architectures import (
 from app.world.scene import EyeInHandScene, square_target
 
 __all__ = [
-    "ArchitectureLoop",
-    "Structure",
+    "JointStepLoop",
     "Task",
     "architecture_loop",
     "configure",
-    "eol_offset_mm",
     "metrics",
+    "params_of",
 ]
 
 
@@ -49,13 +49,6 @@ class Task(Choice):
     IBVS = "ibvs"  # four dots seen by a camera on the hand (eq 55)
     POINT = "point"  # the tool point P to S, both seen by a fixed camera (eqs 21, 24)
     JOINT_STEP = "joint-step"  # the joint servo alone
-
-
-class Structure(Choice):
-    """Hierarchical or direct (the first of Sanderson and Weiss's two questions)."""
-
-    LOOK_AND_MOVE = "look-and-move"  # vision gives joint velocity set-points (Figs. 3, 4)
-    DIRECT = "direct"  # vision computes the joint torques (Figs. 5, 6)
 
 
 # The image task: the target placed from the home camera, and the taught goal (as in 5d).
@@ -71,13 +64,17 @@ VIEW_PERIOD_JOINT_STEP = 0.01  # [s] one tick of the joint-step run
 FOREVER = 10_000_000  # [ticks] headless runs go until the run stops (it has its own limit)
 
 
-class ArchitectureLoop(SceneLoop):
-    """A :class:`SceneLoop` whose clock is the simulation's (the camera period may change);
-    ``state["run"]`` is the :class:`ArchitectureRun` or :class:`JointStepRun`."""
+class JointStepLoop(SceneLoop):
+    """The joint step as a scene in time; ``state["run"]`` is the :class:`JointStepRun`."""
 
     @property
     def t(self) -> float:
         return float(self.state["run"].t)
+
+
+def params_of(loop) -> dict:
+    """The lesson's parameter values a loop of this module was built or configured with."""
+    return loop.params if isinstance(loop, SceneLoop) else loop.meta["params"]
 
 
 def joint_steps(params) -> tuple[float, int]:
@@ -109,7 +106,7 @@ def _point_task(params, camera: Camera) -> PointTask:
     return PointTask(S_WORLD, camera, T_world_cam, T_world_cam, Endpoint(params["endpoint"]))
 
 
-def architecture_loop(params, draw) -> ArchitectureLoop:
+def architecture_loop(params, draw) -> ArchitectureRun | JointStepLoop:
     """The arm with its joint dynamics, the chosen task and structure, as a runnable loop
     drawn by ``draw(loop) -> View``."""
     arm = DynamicPanda()
@@ -121,38 +118,36 @@ def architecture_loop(params, draw) -> ArchitectureLoop:
         step_rad = float(np.radians(params["step_deg"]))
         run = JointStepRun(arm, plant, joint_gains(plant, params), params["step_joint"] - 1,
                            step_rad, h, JOINT_STEP_TIME_S)  # fmt: skip
-        advance, period = _advance_joint_step, VIEW_PERIOD_JOINT_STEP
+        loop = JointStepLoop(params, draw, _advance_joint_step, VIEW_PERIOD_JOINT_STEP,
+                             FOREVER, FOREVER, metrics)  # fmt: skip
+        loop.state["run"] = run
     else:
         task = (
             _image_task(arm, camera) if params["task"] == Task.IBVS else _point_task(params, camera)
         )
-        structure = Structure(params["structure"])
-        settings = RunSettings(structure=structure, joint_period=h, camera_steps=steps)
-        run = ArchitectureRun(arm, plant, task, settings)
-        advance, period = _advance, steps * h
-    loop = ArchitectureLoop(params, draw, advance, period, FOREVER, FOREVER, metrics)
-    loop.state["run"] = run
+        settings = RunSettings(joint_period=h, period=steps * h)
+        loop = ArchitectureRun(arm, plant, task, settings, params["structure"], draw=draw)
     configure(loop, params)
     return loop
 
 
-def configure(loop: ArchitectureLoop, params) -> None:
+def configure(loop: ArchitectureRun | JointStepLoop, params) -> None:
     """Apply the live parameters (at the next camera sample)."""
-    run = loop.state["run"]
-    gains = joint_gains(run.plant, params)  # refuse an impossible damping before any change
-    loop.params = dict(params)
-    if isinstance(run, JointStepRun):
-        run.gains = gains
+    if isinstance(loop, JointStepLoop):
+        run = loop.state["run"]
+        run.gains = joint_gains(run.plant, params)
+        loop.params = dict(params)
         return
-    h, steps = joint_steps(params)
+    run = loop
+    joint_gains(run.plant, params)  # refuse an impossible damping before any change
+    run.meta["params"] = dict(params)
     s = run.settings
     s.gain = params["gain"]
-    s.camera_steps = steps
+    s.camera_steps = joint_steps(params)[1]
     s.joint_bandwidth_hz = params["joint_bandwidth_hz"]
     s.joint_zeta = params["joint_damping"]
     s.direct_gain_scale = params["direct_gain_scale"]
     s.max_time_s = params["max_time_s"]
-    loop.settings.period = steps * h
     mm, deg = params["hand_eye_error_mm"], params["hand_eye_error_deg"]
     task = run.task
     if isinstance(task, ImageTask):
@@ -163,23 +158,7 @@ def configure(loop: ArchitectureLoop, params) -> None:
         task.T_world_cam_estimated = hand_eye_estimate(task.T_world_cam, mm, deg)
 
 
-def _advance(loop: ArchitectureLoop, dt: float) -> None:
-    """One camera period; its sample joins the loop's rows (joints and command by name)."""
-    run: ArchitectureRun = loop.state["run"]
-    before = len(run.record.t)
-    run.step()
-    rec = run.record
-    if len(rec.t) > before:
-        row = {"t": rec.t[-1], "error": rec.error[-1], "true_error_mm": rec.true_error_mm[-1]}
-        row.update({f"q{j + 1}": float(v) for j, v in enumerate(rec.q[-1])})
-        name = "dq_ref" if run.settings.structure == Structure.LOOK_AND_MOVE else "tau"
-        row.update({f"{name}{j + 1}": float(v) for j, v in enumerate(rec.command[-1])})
-        loop.rows.append(row)
-    if run.stopped:
-        loop.stop(run.stop_reason)
-
-
-def _advance_joint_step(loop: ArchitectureLoop, dt: float) -> None:
+def _advance_joint_step(loop: JointStepLoop, dt: float) -> None:
     """``dt`` of the joint step; every joint period joins the rows (the stepped joint)."""
     run: JointStepRun = loop.state["run"]
     run.step(dt)
@@ -190,15 +169,9 @@ def _advance_joint_step(loop: ArchitectureLoop, dt: float) -> None:
         loop.stop(run.stop_reason)
 
 
-def metrics(loop: ArchitectureLoop) -> dict:
-    """The run's metrics; the point task adds ``eol_offset_mm``, where EOL must end."""
-    run = loop.state["run"]
-    out = run.metrics()
-    if isinstance(run, ArchitectureRun) and isinstance(run.task, PointTask):
-        out["eol_offset_mm"] = eol_offset_mm(run.task)
-    return out
-
-
-def eol_offset_mm(task: PointTask) -> float:
-    """Where EOL must end, analytically: ``||x_c_hat(^cS) - S||`` [mm] (eq 21 at E = 0)."""
-    return 1e3 * float(np.linalg.norm(task.S_believed_world - task.S_world))
+def metrics(loop: ArchitectureRun | JointStepLoop) -> dict:
+    """What the run achieved (:func:`~app.sim.architectures.architecture_metrics`, with the
+    point task's ``eol_offset_mm``; the joint step's against its formulas)."""
+    if isinstance(loop, JointStepLoop):
+        return loop.state["run"].metrics()
+    return loop.metrics()

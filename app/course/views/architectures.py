@@ -3,8 +3,9 @@ run's structure, what the camera sees, the arm in 3D, the error and the joints' 
 and torques at the joint rate, and a readout of the structure (its rates, and for direct
 visual servo the largest pole of the linearised sampled loop and the camera-period bound).
 
-:func:`draw_view` is the lesson's ``draw``; the panels' captions stay the same for every run
-(the browser sets a caption once), the images say what they show.
+An :class:`ArchitectureView` is the lesson's ``draw`` (one per run: it keeps the image task's
+renderer); the panels' captions stay the same for every run (the browser sets a caption
+once), the images say what they show.
 """
 
 from __future__ import annotations
@@ -17,8 +18,7 @@ import numpy as np
 from app.control.endpoint import Endpoint
 from app.core import geometry as geo
 from app.core.choice import Choice
-from app.core.fault import ServoFault
-from app.course.runs.architectures import ArchitectureLoop, Structure, Task, eol_offset_mm
+from app.course.runs.architectures import JointStepLoop, Task, params_of
 from app.course.view import (
     CameraView,
     Frame,
@@ -49,11 +49,19 @@ from app.sim.architectures import (
     ImageTask,
     JointStepRun,
     PointTask,
+    Structure,
     direct_period_limit,
     direct_spectral_radius,
 )
 
-__all__ = ["ASSETS", "DIAGRAM_FILES", "Diagram", "current_diagram", "diagram_rgb", "draw_view"]
+__all__ = [
+    "ASSETS",
+    "DIAGRAM_FILES",
+    "ArchitectureView",
+    "Diagram",
+    "current_diagram",
+    "diagram_rgb",
+]
 
 ASSETS = Path(__file__).resolve().parents[3] / "assets"
 
@@ -125,19 +133,28 @@ def _joint_plots(t, qd, tau, task: str) -> list[Plot]:
     ]
 
 
-def draw_view(loop: ArchitectureLoop) -> View:
-    """The lesson's view of its loop, whichever run it holds."""
-    run = loop.state["run"]
-    key = current_diagram(loop.params)
-    panels = [ImagePanel("structure", diagram_rgb(key), CAPTIONS["structure"])]
-    arm = run.arm
-    arm.set_q(run.sim.q)
-    frames = [Frame("world", np.eye(4), 0.2), Frame("hand", arm.T_world_ee())]
-    if isinstance(run, JointStepRun):
-        return _joint_step_view(run, panels, frames)
-    if isinstance(run.task, ImageTask):
-        return _ibvs_view(loop, run, panels, frames)
-    return _point_view(run, panels, frames)
+class ArchitectureView:
+    """The lesson's view of its loop, whichever run it is (``draw(loop) -> View``); it
+    keeps the image task's renderer between two views."""
+
+    def __init__(self):
+        self.renderer: TargetRenderer | None = None
+
+    def __call__(self, loop: ArchitectureRun | JointStepLoop) -> View:
+        key = current_diagram(params_of(loop))
+        panels = [ImagePanel("structure", diagram_rgb(key), CAPTIONS["structure"])]
+        run = loop.state["run"] if isinstance(loop, JointStepLoop) else loop
+        arm = run.arm
+        arm.set_q(run.sim.q)
+        frames = [Frame("world", np.eye(4), 0.2), Frame("hand", arm.T_world_ee())]
+        if isinstance(run, JointStepRun):
+            return _joint_step_view(run, panels, frames)
+        if isinstance(run.task, ImageTask):
+            if self.renderer is None:
+                cam = run.task.scene.camera.intrinsics
+                self.renderer = TargetRenderer(cam, run.task.scene.points_target)
+            return _ibvs_view(self.renderer, run, panels, frames)
+        return _point_view(run, panels, frames)
 
 
 def _joint_step_view(run: JointStepRun, panels, frames) -> View:
@@ -199,19 +216,19 @@ def _common_readout(run: ArchitectureRun) -> str:
     (:func:`~app.sim.architectures.direct_spectral_radius`) and its camera-period bound."""
     s = run.settings
     gains = run.gains
-    m = run.metrics()
-    rate = 1.0 / s.camera_period
+    m = run.world.summary()
+    rate = 1.0 / s.period
     inner = (
         f"joint servo at {1.0 / s.joint_period:.0f} Hz"
-        if s.structure == Structure.LOOK_AND_MOVE
+        if run.structure == Structure.LOOK_AND_MOVE
         else f"no joint servo (torques held for T; simulated at {1.0 / s.joint_period:.0f} Hz)"
     )
     lines = [
-        f"**{s.structure}**, camera at {rate:.1f} Hz (T = {1e3 * s.camera_period:.0f} ms), "
+        f"**{run.structure}**, camera at {rate:.1f} Hz (T = {1e3 * s.period:.0f} ms), "
         f"{inner}, K = {s.gain:g} 1/s",
     ]
-    if s.structure == Structure.DIRECT:
-        rho = direct_spectral_radius(run.plant, gains, s.direct_gain_scale, s.gain, s.camera_period)
+    if run.structure == Structure.DIRECT:
+        rho = direct_spectral_radius(run.plant, gains, s.direct_gain_scale, s.gain, s.period)
         limit = direct_period_limit(run.plant, gains, s.direct_gain_scale, s.gain)
         verdict = "stable" if rho < 1.0 else "**unstable**"
         bound = f"T < {1e3 * limit:.1f} ms ({1.0 / limit:.1f} Hz)" if limit > 0 else "none"
@@ -231,29 +248,25 @@ def _common_readout(run: ArchitectureRun) -> str:
 def _now(run: ArchitectureRun) -> tuple[float, float]:
     """The error [task unit] and the true error [mm] of the latest sample, or of the current
     state before the first one (NaN if it cannot be sensed)."""
-    rec = run.record
-    if rec.error:
-        return rec.error[-1], rec.true_error_mm[-1]
-    try:
-        sense = run.task.sense(run.arm)
-    except ServoFault:
+    rows = run.rows
+    if rows["error"]:
+        return rows["error"][-1], rows["true_error_mm"][-1]
+    measured = run.measure_now()
+    if measured is None:
         return float("nan"), float("nan")
-    return sense.norm, sense.true_error_mm
+    return measured.norm, measured.true_error_mm
 
 
-def _ibvs_view(loop, run: ArchitectureRun, panels, frames) -> View:
+def _ibvs_view(renderer: TargetRenderer, run: ArchitectureRun, panels, frames) -> View:
     task: ImageTask = run.task
     scene = task.scene
     arm = run.arm
     cam = scene.camera.intrinsics
-    renderer = loop.state.get("renderer")
-    if renderer is None:
-        renderer = loop.state["renderer"] = TargetRenderer(cam, scene.points_target)
-    rec = run.record
+    rows = run.rows
     obs = scene.observe()
     desired = task.controller.desired_px
     failed = run.stopped and not run.converged
-    trails = np.array([f for f in rec.features_px[-200:] if f is not None]).reshape(-1, 4, 2)
+    trails = np.array(rows["features_px"][-200:]).reshape(-1, 4, 2)
     overlay = Overlay(obs.projection.px, desired, trails, run.stop_reason if failed else "")
     bgr_image = renderer.render(obs.T_cam_target, overlay)
     draw_text(bgr_image, "hand camera (eye-in-hand)", (10, bgr_image.shape[0] - 14),
@@ -263,10 +276,10 @@ def _ibvs_view(loop, run: ArchitectureRun, panels, frames) -> View:
     T_world_cam = arm.T_world_cam()
     goal = scene.T_world_cam_goal()
     texture = np.ascontiguousarray(renderer.texture[:, :, ::-1])
-    path = np.array(rec.cam_world + [T_world_cam[:3, 3]])
+    path = np.array(rows["cam_world"] + [T_world_cam[:3, 3]])
     hist = run.joint_history()
-    t = np.asarray(rec.t)
-    err = np.asarray(rec.error)
+    t = np.asarray(rows["t"])
+    err = np.asarray(rows["error"])
     now, _ = _now(run)
     return View(
         frames=[*frames, Frame("target", scene.T_world_target)],
@@ -306,10 +319,10 @@ def _point_view(run: ArchitectureRun, panels, frames) -> View:
     intr = task.camera.intrinsics
     image = fixed_camera_image(run)
     panels.append(ImagePanel("camera", image, CAPTIONS["camera"]))
-    rec = run.record
-    t = np.asarray(rec.t)
-    err = np.asarray(rec.error)
-    true = np.asarray(rec.true_error_mm)
+    rows = run.rows
+    t = np.asarray(rows["t"])
+    err = np.asarray(rows["error"])
+    true = np.asarray(rows["true_error_mm"])
     cameras = [
         CameraView("fixed camera", task.T_world_cam, intr.fov_y_rad, intr.aspect, CURRENT, image),
     ]
@@ -317,7 +330,7 @@ def _point_view(run: ArchitectureRun, panels, frames) -> View:
         PointSet("S", task.S_world[None], GOAL, 0.025),
         PointSet("tool point P", arm.P_world()[None], CURRENT, 0.02),
     ]
-    offset = eol_offset_mm(task)
+    offset = task.eol_offset_mm
     if offset > 1e-6:
         cameras.append(
             CameraView("believed camera", task.T_world_cam_estimated, intr.fov_y_rad,
@@ -325,7 +338,7 @@ def _point_view(run: ArchitectureRun, panels, frames) -> View:
         )  # fmt: skip
         if task.endpoint == Endpoint.EOL:
             points.append(PointSet("S as believed", task.S_believed_world[None], ERROR))
-    path = np.array(rec.tool_world + [arm.P_world()])
+    path = np.array(rows["tool_world"] + [arm.P_world()])
     hist = run.joint_history()
     now, true_now = _now(run)
     readout = _common_readout(run) + (

@@ -45,7 +45,7 @@ def fixed_camera_image(run: ArchitectureRun) -> np.ndarray:
     for a, b, ba, bb in zip(stick[:-1], stick[1:], behind[:-1], behind[1:], strict=True):
         if not (ba or bb):  # OpenCV clips what leaves the image
             cv2.line(img, _sub_px(a), _sub_px(b), bgr(LIGHT_GREY), 6, cv2.LINE_AA, SHIFT)
-    trail = np.array(run.record.tool_world[-TRAIL_SAMPLES:]).reshape(-1, 3)
+    trail = np.array(run.rows["tool_world"][-TRAIL_SAMPLES:]).reshape(-1, 3)
     if len(trail) > 1:
         tpx, tbad, _ = px(trail)
         poly = np.round(tpx[~tbad] * SUB).astype(np.int32).reshape(-1, 1, 2)
