@@ -13,8 +13,8 @@ import numpy as np
 from app.control import pbvs_point as pp
 from app.core import geometry as geo
 from app.course.lesson import get_lesson
-from app.course.runs import station
-from app.course.runs.point_to_point import CameraMount, PointToPoint
+from app.sim.stages import station
+from app.sim.stages.station import CameraMount, StationCamera
 
 POINT_TO_POINT = get_lesson("4a-point-to-point")
 POINT_TO_LINE = get_lesson("4a-point-to-line")
@@ -33,28 +33,29 @@ def test_eol_does_not_grow_when_the_calibration_error_is_lost(check_fails, monke
 def test_eye_in_hand_eol_fails_when_the_belief_moves_the_camera(check_fails, monkeypatch) -> None:
     """The hand camera placed in the true scene through the *believed* kinematics (the belief
     leaks into the world): eq (23)'s end point then moves with the kinematic error."""
-    true_pose = PointToPoint.T_world_cam
+    true_pose = StationCamera.T_world_cam
 
-    def believed_pose(self):
-        if self.kind[0] == CameraMount.EYE_IN_HAND:
-            return self.arm.T_world_ee_believed() @ self.arm.T_ee_cam
-        return true_pose(self)
+    def believed_pose(self, world):
+        if self.mount == CameraMount.EYE_IN_HAND:
+            return world.arm.T_world_ee_believed() @ world.arm.T_ee_cam
+        return true_pose(self, world)
 
-    monkeypatch.setattr(PointToPoint, "T_world_cam", believed_pose)
+    monkeypatch.setattr(StationCamera, "T_world_cam", believed_pose)
     check_fails(POINT_TO_POINT, "eye-in-hand-eol-ignores-kinematics", "spread-hand-eye-0mm")
 
 
 def test_ecl_fails_when_the_tool_is_drawn_from_the_model(check_fails, monkeypatch) -> None:
     """The camera's measurement of P made from the robot model (``x_e_hat(^eP)``) instead of
     the true fingertip: ECL then inherits the kinematic error."""
-    measured = PointToPoint.measured
+    measured = StationCamera.measure
 
-    def tool_from_model(self):
-        S_cam, _ = measured(self)
-        T_cam_world = geo.inverse(self.T_world_cam())
-        return S_cam, geo.transform_points(T_cam_world, self.tool_believed()[None])[0]
+    def tool_from_model(self, world):
+        S_cam, _ = measured(self, world)
+        T_cam_world = geo.inverse(self.T_world_cam(world))
+        P_believed = geo.transform_points(world.arm.T_world_ee_believed(), world.P_ee)
+        return S_cam, geo.transform_points(T_cam_world, P_believed)
 
-    monkeypatch.setattr(PointToPoint, "measured", tool_from_model)
+    monkeypatch.setattr(StationCamera, "measure", tool_from_model)
     check_fails(POINT_TO_POINT, "ecl-zero-under-both", "ecl-end-mm")
 
 

@@ -1,15 +1,20 @@
-"""The believed kinematic model (app/robot/kinematic_error.py): each error does what it says, and
-the device moves the true arm by the believed arm's resolved rate."""
+"""The believed kinematic model (app/robot/kinematic_error.py): each error does what it says, the
+device moves the true arm by the believed arm's resolved rate, and the station loops' act stage
+holds a screw in the frame the controller believes."""
 
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from numpy.testing import assert_allclose
 
+from app.core import geometry as geo
 from app.robot.devices import PANDA_HOME_Q, PandaArm
 from app.robot.kinematic_error import ArmWithBelief, BelievedPanda, KinematicError, believed_model
+from app.sim.stages.station import BelievedFrameHold, ScrewFrame, frame_on_hand
 
 
 def random_q(rng, arm: PandaArm) -> np.ndarray:
@@ -102,3 +107,26 @@ def test_set_error_keeps_the_joints_and_changes_the_belief() -> None:
     assert_allclose(arm.T_world_ee(), truth, atol=0)
     assert np.linalg.norm(arm.T_world_ee_believed()[:3, 3] - truth[:3, 3]) > 5e-3
     assert not np.allclose(q, PANDA_HOME_Q)
+
+
+def test_the_station_holds_a_base_screw_in_the_base_frame_it_believes() -> None:
+    """Stage 5 of the station loops holds a base screw at ``ê x_0 = x_e_hat^-1``: the believed
+    hand then moves as the base screw says (about the base origin), the true one does not
+    quite; a hand screw is held in the hand frame itself."""
+    error = KinematicError(link_mm={3: 20.0}, offset_deg={2: 1.0})
+    screw = np.array([0.01, 0.0, -0.02, 0.0, 0.1, 0.0])  # base coordinates
+    dt = 0.01
+    arm, reference = ArmWithBelief(error), ArmWithBelief(error)
+    before_b, before_t = arm.T_world_ee_believed(), arm.T_world_ee()
+    assert not BelievedFrameHold(ScrewFrame.BASE).act(SimpleNamespace(arm=arm), screw, dt)
+    reference.apply(screw, geo.inverse(reference.T_world_ee_believed()), dt)  # ê x_0
+    assert_allclose(arm.q, reference.q, atol=0)
+    moved_b = pin.log6(pin.SE3(arm.T_world_ee_believed() @ np.linalg.inv(before_b))).vector
+    moved_t = pin.log6(pin.SE3(arm.T_world_ee() @ np.linalg.inv(before_t))).vector
+    assert_allclose(moved_b / dt, screw, atol=2e-4)
+    assert np.linalg.norm(moved_t / dt - screw) > 1e-3
+    hand, reference = ArmWithBelief(error), ArmWithBelief(error)
+    BelievedFrameHold(ScrewFrame.HAND).act(SimpleNamespace(arm=hand), screw, dt)
+    reference.apply(screw, np.eye(4), dt)
+    assert_allclose(hand.q, reference.q, atol=0)
+    assert_allclose(frame_on_hand(ScrewFrame.HAND, hand), np.eye(4), atol=0)

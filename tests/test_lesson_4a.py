@@ -10,6 +10,8 @@ from app.control.endpoint import Endpoint
 from app.course.lesson import ParamError, get_lesson
 from app.course.runs.point_to_line import Points
 from app.course.runs.point_to_point import CameraMount, Screw
+from app.sim.pipeline import Pipeline
+from app.sim.stages import station as stages
 
 P2P = get_lesson("4a-point-to-point")
 P2L = get_lesson("4a-point-to-line")
@@ -61,8 +63,9 @@ def test_choices_are_enums_with_the_keys_the_cli_takes() -> None:
     ]
     assert P2L.resolve(texts={"points": "two"})["points"] is Points.TWO
     assert points.choice_from_label("two points (30)-(31)") is Points.TWO
+    assert P2L.resolve(texts={"points": "one point (29)"})["points"] is Points.ONE  # its label
     with pytest.raises(ParamError, match=r"expected one of one \| two"):
-        P2L.resolve(texts={"points": "one point (29)"})
+        P2L.resolve(texts={"points": "three points"})
 
 
 def test_a_live_gain_change_acts_on_the_running_loop() -> None:
@@ -73,17 +76,15 @@ def test_a_live_gain_change_acts_on_the_running_loop() -> None:
     P2P.configure(b, {**params, "gain": 3.0})
     a.step()
     b.step()
-    ra, rb = a.state["run"], b.state["run"]
-    assert rb.rows[-1]["speed_mm_s"] == pytest.approx(2.0 * ra.rows[-1]["speed_mm_s"], rel=1e-3)
+    assert b.last("speed_mm_s") == pytest.approx(2.0 * a.last("speed_mm_s"), rel=1e-3)
 
 
 def test_a_live_kinematic_error_moves_the_believed_tool_point() -> None:
     params = P2P.resolve({})
     loop = P2P.build(params)
-    run = loop.state["run"]
-    assert run.kinematic_offset_mm() < 1e-9
+    assert loop.kinematic_offset_mm() < 1e-9
     P2P.configure(loop, {**params, "link_error_mm": 10.0, "joint_offset_deg": 0.5})
-    assert run.kinematic_offset_mm() > 5.0
+    assert loop.kinematic_offset_mm() > 5.0
     assert "the arm the controller believes" in [line.name for line in loop.view().lines]
 
 
@@ -111,13 +112,13 @@ def test_every_configuration_draws(camera, endpoint) -> None:
 
 def test_a_lost_stationing_point_stops_the_run_and_is_shown() -> None:
     loop = P2P.build(P2P.resolve({"camera": "eye-in-hand"}))
-    loop.state["run"].S = np.array([0.0, 0.8, 0.2])  # behind the hand camera
+    loop.scene.S[0] = [0.0, 0.8, 0.2]  # behind the hand camera
     assert not loop.step()
     assert "out of the hand camera's view" in loop.stop_reason
     view = loop.view()
     assert view.images[0].image_rgb.shape == (480, 640, 3)
     line = P2L.build(P2L.resolve({}))
-    line.state["run"].S[0] = [2.0, -2.0, 1.2]  # behind the fixed camera
+    line.scene.S[0] = [2.0, -2.0, 1.2]  # behind the fixed camera
     assert not line.step()
     assert "S1 is out of the fixed camera's view" in line.stop_reason
     assert "S1 is out" in line.view().readout
@@ -135,7 +136,7 @@ def test_point_to_point_steps_followed_as_written() -> None:
     p["camera_error_mm"] = 20.0
     loop = play(P2P, p)
     assert steps[2].done(loop, P2P.resolve(p))
-    assert 15.0 < loop.state["run"].rows[-1]["true_mm"] < 25.0  # "about 20 mm"
+    assert 15.0 < loop.last("true_mm") < 25.0  # "about 20 mm"
     p.update(camera_error_mm=0.0, link_error_mm=10.0)
     loop = play(P2P, p)
     assert steps[3].done(loop, P2P.resolve(p))
@@ -177,10 +178,10 @@ def test_point_to_line_steps_followed_as_written() -> None:
     p.update(spin_deg_s=0.0, push_mm_s=10.0)
     loop = play(P2L, p, until(steps[4]))
     assert steps[4].done(loop, P2L.resolve(p))
-    assert loop.state["run"].rows[-1]["d1_mm"] == pytest.approx(6.25, rel=0.05)  # "near 6 mm"
+    assert loop.last("d1_mm") == pytest.approx(6.25, rel=0.05)  # "near 6 mm"
     p.update(push_mm_s=0.0, camera_error_mm=20.0)
     loop = play(P2L, p)
-    assert loop.converged and loop.state["run"].rows[-1]["true_mm"] > 5.0
+    assert loop.converged and loop.last("true_mm") > 5.0
     assert not steps[5].done(loop, P2L.resolve(p))
     p["endpoint"] = "ECL"
     loop = play(P2L, p)
@@ -200,3 +201,62 @@ def test_before_play_no_nan_is_shown() -> None:
     for lesson in (P2P, get_lesson("4a-point-to-line")):
         view = lesson.build(lesson.defaults()).view()
         assert "nan" not in view.metric and "nan" not in view.readout, lesson.id
+
+
+def test_both_runs_are_the_pipeline_of_the_station_stages() -> None:
+    """Each lesson's loop is the one pipeline composed of the station's stages, and records
+    into one Trace: the common columns, the task's, and the tool's true path."""
+    for lesson, extra in ((P2P, ["omega_deg_s"]), (P2L, ["d1_mm", "angle_deg", "d_true_mm"])):
+        loop = lesson.start(lesson.defaults())
+        assert isinstance(loop, Pipeline)
+        assert isinstance(loop.sense, stages.StationCamera)
+        assert isinstance(loop.extract, stages.ExactPoints)
+        assert isinstance(loop.estimate, stages.CalibratedBelief)
+        assert isinstance(loop.law, stages.StationLaw)
+        assert isinstance(loop.act, stages.BelievedFrameHold)
+        start = loop.scene.tool_world().copy()
+        for _ in range(5):
+            assert loop.step()
+        trace = loop.trace()
+        assert (trace.kind, trace.meta["lesson"], len(trace)) == ("scene", lesson.id, 5)
+        assert list(trace.columns) == [*stages.StationLaw.COMMON, *extra, "tool_m"]
+        np.testing.assert_array_equal(trace.tool_m[0], start)
+        assert np.linalg.norm(trace.tool_m[-1] - start) > 1e-3  # it moved
+
+
+def test_the_tool_path_is_what_the_true_error_measures() -> None:
+    loop = P2P.start(P2P.resolve({"camera_error_mm": 20.0}))
+    trace = loop.run()
+    true_mm = 1e3 * np.linalg.norm(trace.tool_m - loop.scene.S[0], axis=1)
+    np.testing.assert_allclose(true_mm, trace.true_mm, rtol=1e-12)
+    assert loop.tool_path().shape == (len(trace), 3)
+
+
+@pytest.mark.parametrize("delay", [1.0, 0.5])
+def test_a_delay_holds_the_screw_back(delay) -> None:
+    """The screw passes the pipeline's latency line before the arm holds it: the first
+    ``delay`` of the run is at rest, then the error follows the delayed sampled law
+    ``E_{n+1} = E_n - kT ((delay) E_{n-1} + (1 - delay) E_n)`` instead of ``(1 - kT) E_n``."""
+    k = 2.0
+    loop = P2P.start(P2P.resolve({"gain": k}))
+    loop.settings.delay_frames = delay
+    for _ in range(40):
+        assert loop.step()
+    e = loop.column("error_mm")
+    kT = k * loop.settings.period
+    assert e[1] == pytest.approx(e[0] * (1.0 - (1.0 - delay) * kT), rel=1e-4)
+    lagged = delay * e[:-2] + (1.0 - delay) * e[1:-1]
+    np.testing.assert_allclose(e[2:], e[1:-1] - kT * lagged, rtol=1e-4)
+    assert np.max(np.abs(e[2:] / e[1:-1] - (1.0 - kT))) > 1e-3  # not the undelayed law (1e-5)
+
+
+def test_limited_marks_the_motion_after_its_sample() -> None:
+    """A high gain drives a joint to its limit: ``limited`` of a sample is whether the arm's
+    motion after it hit one (the pipeline's convention); the last sample is not acted on."""
+    p = P2P.resolve({"camera_error_mm": 40.0, "camera_error_deg": 2.0, "link_error_mm": 20.0})
+    loop = P2P.start({**p, "gain": 6.0})
+    while loop.step():
+        assert loop.last("limited") == loop.limited
+    limited = loop.trace().limited
+    assert limited.dtype == bool and limited.any() and not limited[-1]
+    assert loop.converged

@@ -39,9 +39,9 @@ def test_a_declaration_missing_what_its_input_needs_is_refused() -> None:
     from app.course.lesson import Param
 
     with pytest.raises(ValueError, match="low, high and step"):
-        Param("gain", "float", 1.0, "no range, no step")
+        Param(name="gain", kind="float", default=1.0, help="no range, no step")
     with pytest.raises(ValueError, match="choices"):
-        Param("mode", "choice", "a", "no choices")
+        Param(name="mode", kind="choice", default="a", help="no choices")
 
 
 # The catalogue's fixed ids, in the tutorial's order (/work/shared/LESSONS.md).

@@ -248,7 +248,7 @@ def _toggle_lesson():
 
     return Lesson(
         id="0-toggle", section="test", title="toggle", summary="a test lesson",
-        equations=(Equation("1", "x"),), params=(Param("extra", "bool", False, "add items"),),
+        equations=(Equation("1", "x"),), params=(Param.bool("extra", False, help="add items"),),
         steps=(Step("only", "text"),),
         build=lambda p: SceneLoop(p, draw),
         configure=lambda loop, p: loop.params.update(p),

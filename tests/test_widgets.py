@@ -104,7 +104,7 @@ def test_a_pose_is_used_and_long_text_is_shortened_in_the_notice() -> None:
 def test_choices_and_bools_are_validated() -> None:
     robot = LESSON.param("robot")
     assert read_input(robot, "ideal", "panda").value == "ideal"
-    flag = Param("flag", "bool", False, "a flag")
+    flag = Param.bool("flag", False, help="a flag")
     assert read_input(flag, True, False).value is True
 
 

@@ -57,9 +57,10 @@ class ParamError(ValueError):
     """A parameter value or name that cannot be used; the message is for the user."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Param:
-    """One typed parameter of a lesson.
+    """One typed parameter of a lesson, declared by keyword: :meth:`float`, :meth:`int`,
+    :meth:`choice`, :meth:`bool` or :meth:`pose` (the constructor takes keywords only).
 
     ``kind`` is float | int | choice | bool | pose. Numbers have ``low``/``high`` (inclusive)
     and ``step``; choices have ``choices``; a pose is the string ``"x,y,z,rx,ry,rz"``
@@ -95,7 +96,8 @@ class Param:
         group: str = "",
     ) -> Param:
         """A real number in ``[low, high]`` on a grid of ``step`` (a slider)."""
-        return cls(name, "float", default, help, unit, low, high, step, (), live, group)
+        return cls(name=name, kind="float", default=default, help=help, unit=unit, low=low,
+                   high=high, step=step, live=live, group=group)  # fmt: skip
 
     @classmethod
     def int(
@@ -112,7 +114,8 @@ class Param:
         group: str = "",
     ) -> Param:
         """A whole number in ``[low, high]``."""
-        return cls(name, "int", default, help, unit, low, high, step, (), live, group)
+        return cls(name=name, kind="int", default=default, help=help, unit=unit, low=low,
+                   high=high, step=step, live=live, group=group)  # fmt: skip
 
     @classmethod
     def choice(
@@ -121,21 +124,22 @@ class Param:
         """One member of ``type(default)``, a :class:`Choice` enum (a dropdown of labels)."""
         if not isinstance(default, Choice):
             raise TypeError(f"parameter {name}: the default of a choice is a Choice member")
-        return cls(name, "choice", default, help, choices=type(default), live=live, group=group)
+        return cls(name=name, kind="choice", default=default, help=help, choices=type(default),
+                   live=live, group=group)  # fmt: skip
 
     @classmethod
     def bool(
         cls, name: str, default: bool, *, help: str, live: bool = True, group: str = ""
     ) -> Param:
         """True or false (a checkbox)."""
-        return cls(name, "bool", default, help, live=live, group=group)
+        return cls(name=name, kind="bool", default=default, help=help, live=live, group=group)
 
     @classmethod
     def pose(
         cls, name: str, default: str, *, help: str, live: bool = True, group: str = ""
     ) -> Param:
         """A pose ``"x,y,z,rx,ry,rz"`` (m, deg, ``R = Rx Ry Rz``; a text field)."""
-        return cls(name, "pose", default, help, live=live, group=group)
+        return cls(name=name, kind="pose", default=default, help=help, live=live, group=group)
 
     @property
     def choice_type(self) -> type[Choice] | None:

@@ -3,9 +3,10 @@
 The Panda's fingertip P (the TCP) is driven to a stationing point S, seen by a fixed camera
 (eqs 21, 24) or a camera on the hand (eqs 23, 25), with the camera's pose and the robot's
 kinematics believed wrong. The package: :mod:`.content` (parameters, equations, steps),
-:mod:`.loop` (the run of :mod:`app.course.runs.point_to_point`, shared machinery with lesson
-4a-point-to-line in :mod:`app.course.runs.station`, drawn by
-:mod:`app.course.views.point_to_point`), :mod:`.checks`.
+:mod:`.loop` (a :class:`~app.sim.station_loop.PointToPointLoop`, the pipeline composed of
+the stages of :mod:`app.sim.stages.station` as in lesson 4a-point-to-line, built by
+:mod:`app.course.runs.point_to_point`, drawn by :mod:`app.course.views.point_to_point`),
+:mod:`.checks`.
 """
 
 from __future__ import annotations

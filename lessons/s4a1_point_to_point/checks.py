@@ -9,7 +9,7 @@ import numpy as np
 
 from app.control.endpoint import Endpoint
 from app.course.lesson import Check, CheckResult, Claim
-from app.course.runs.point_to_point import CameraMount, Screw, metrics
+from app.course.runs.point_to_point import CameraMount, Screw
 from app.course.runs.station import PERIOD_S
 from lessons.s4a1_point_to_point.loop import run_headless
 
@@ -33,7 +33,7 @@ def check_fixed_eol_camera_error() -> CheckResult:
                 gain=3.0,
                 tolerance_mm=CHECK_TOLERANCE_MM,
             )
-            m = metrics(loop)
+            m = loop.metrics()
             converged &= loop.converged
             if endpoint == Endpoint.EOL:
                 eol.append(m["final_true_error_mm"])
@@ -78,7 +78,7 @@ def check_hand_eol_ignores_kinematics() -> CheckResult:
                 link_error_mm=link,
                 joint_offset_deg=offset,
             )
-            m = metrics(loop)
+            m = loop.metrics()
             converged &= loop.converged
             ends.append(m["final_true_error_mm"])
             residuals.append(m["final_error_mm"])
@@ -108,7 +108,7 @@ def check_hand_eol_ignores_kinematics() -> CheckResult:
             tolerance_mm=tol,
         )
         converged &= loop.converged
-        fixed.append(metrics(loop)["final_true_error_mm"])
+        fixed.append(loop.metrics()["final_true_error_mm"])
     kin = ", ".join(f"{a:g} mm/{b:g} deg" for a, b in KINEMATIC_ERRORS)
     return CheckResult.of(
         f"kinematic errors {kin}: eye-in-hand EOL (23), "
@@ -136,7 +136,7 @@ def check_ecl_zero() -> CheckResult:
     for camera in CameraMount:
         for screw in Screw:
             loop = run_headless(camera=camera, endpoint=Endpoint.ECL, screw=screw, **errors)
-            m = metrics(loop)
+            m = loop.metrics()
             converged &= loop.converged
             ends.append(m["final_true_error_mm"])
             parts.append(f"{camera} {screw}: {m['final_true_error_mm']:.4f} mm")
@@ -155,11 +155,10 @@ def check_exponential_decay() -> CheckResult:
     converged, parts, claims = True, [], []
     for screw in Screw:
         loop = run_headless(camera=CameraMount.FIXED, screw=screw, gain=k)
-        run = loop.state["run"]
-        e = run.column("error_mm")
+        e = loop.column("error_mm")
         ratios = e[1:] / e[:-1]
         worst = float(np.max(np.abs(ratios - (1.0 - k * PERIOD_S)))) if ratios.size else np.inf
-        rot = float(run.column("rotation_deg").max())
+        rot = float(loop.column("rotation_deg").max())
         converged &= loop.converged
         claims.append(Claim.below(f"per-sample-ratio-{SLUG[screw]}", worst, 1e-3))
         if screw == Screw.THREE_DOF:

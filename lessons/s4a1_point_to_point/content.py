@@ -96,8 +96,8 @@ EQUATIONS = (
 
 
 def _true(loop) -> float:
-    rows = loop.state["run"].rows
-    return rows[-1]["true_mm"] if rows else float("nan")
+    true_mm = loop.last("true_mm")
+    return float("nan") if true_mm is None else true_mm
 
 
 def _kin(p) -> bool:
@@ -217,8 +217,6 @@ STEPS = (
         "frame, where P is 10 cm away: it hardly turns.",
         "Set screw = full screw, camera = fixed, and play; compare the rotation plot with "
         "screw = 3-DOF.",
-        lambda loop, p: (
-            p["screw"] == Screw.FULL and loop.converged and loop.state["run"].rotation_deg() > 1.0
-        ),
+        lambda loop, p: p["screw"] == Screw.FULL and loop.converged and loop.rotation_deg() > 1.0,
     ),
 )

@@ -2,9 +2,11 @@
 
 The Panda holds a rod between its fingers: one point (29), then the whole rod (30)-(31), to
 a line seen by a fixed camera; what the constraint fixes, and the slide and turn it leaves
-free. The package: :mod:`.content` (parameters, equations, steps), :mod:`.loop` (the run of
-:mod:`app.course.runs.point_to_line`, a :class:`~app.course.runs.station.Station` as in
-lesson 4a-point-to-point, drawn by :mod:`app.course.views.point_to_line`), :mod:`.checks`.
+free. The package: :mod:`.content` (parameters, equations, steps), :mod:`.loop` (a
+:class:`~app.sim.station_loop.PointToLineLoop`, the pipeline composed of the stages of
+:mod:`app.sim.stages.station` as in lesson 4a-point-to-point, built by
+:mod:`app.course.runs.point_to_line`, drawn by :mod:`app.course.views.point_to_line`),
+:mod:`.checks`.
 """
 
 from __future__ import annotations

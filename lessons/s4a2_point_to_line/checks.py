@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.course.lesson import Check, CheckResult, Claim
-from app.course.runs.point_to_line import Points, metrics
+from app.course.runs.point_to_line import Points
 from app.course.runs.station import PERIOD_S
 from lessons.s4a2_point_to_line.loop import run_headless
 
@@ -23,11 +23,10 @@ def check_converges() -> CheckResult:
     tol = 0.01
     for points in Points:
         loop = run_headless(points=points, tolerance_mm=tol)
-        run = loop.state["run"]
-        m = metrics(loop)
-        d1 = run.column("d1_mm")
+        m = loop.metrics()
+        d1 = loop.column("d1_mm")
         ratio = d1[1:] / d1[:-1]
-        expected = 1.0 - run.rate() * PERIOD_S
+        expected = 1.0 - loop.rate() * PERIOD_S
         worst = float(np.max(np.abs(ratio - expected))) if ratio.size else np.inf
         converged &= loop.converged
         true_end.append(m["final_true_distance_mm"])
@@ -56,16 +55,16 @@ def check_free_motions() -> CheckResult:
     history unchanged (within 1 % of the largest) and the run on the line, while the rod
     travels and turns; a push across settles at push / (k L^2) instead."""
     base = dict(points=Points.TWO, max_time_s=8.0)
-    still = run_headless(**base).state["run"]
-    run = run_headless(**base, slide_mm_s=15.0, spin_deg_s=25.0).state["run"]
-    n = len(still.rows)
-    a, b = still.column("error_mm"), run.column("error_mm")[:n]
+    still = run_headless(**base)
+    moved = run_headless(**base, slide_mm_s=15.0, spin_deg_s=25.0)
+    n = still.samples
+    a, b = still.column("error_mm"), moved.column("error_mm")[:n]
     gap = float(np.max(np.abs(a - b)) / a.max())
-    travel, turn = run.free_travel()
-    on = run.column("error_mm")[n:]
+    travel, turn = moved.free_travel()
+    on = moved.column("error_mm")[n:]
     largest, last = (float(on.max()), float(on[-1])) if on.size else (np.inf, np.inf)
     push = 10.0
-    pushed = run_headless(points=Points.ONE, push_mm_s=push, max_time_s=6.0).state["run"]
+    pushed = run_headless(points=Points.ONE, push_mm_s=push, max_time_s=6.0)
     expected = push / pushed.rate()
     end = float(pushed.column("d1_mm")[-1])
     return CheckResult.of(
@@ -78,7 +77,7 @@ def check_free_motions() -> CheckResult:
         Claim.equal("unmoved-run-stops", still.stop_reason, "converged"),
         Claim.below("history-gap", gap, 0.01),
         Claim.above("samples-on-line", on.size, 20),
-        Claim.below("distance-on-line-mm", largest, run.params["tolerance_mm"]),
+        Claim.below("distance-on-line-mm", largest, moved.task.tolerance_mm),
         Claim.above("slide-travel-mm", travel, 40.0),
         Claim.above("spin-turn-deg", turn, 60.0),
         Claim.below("push-offset-mm", abs(end - expected), 0.01 * expected),

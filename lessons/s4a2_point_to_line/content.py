@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from app.control.endpoint import Endpoint
 from app.course.lesson import Equation, Param, Step
-from app.course.runs.point_to_line import Points, PointToLine
+from app.course.runs.point_to_line import Points
 from app.course.runs.station import calibration_params
 
 ID = "4a-point-to-line"
@@ -90,22 +90,17 @@ EQUATIONS = (
 )
 
 
-def _run(loop) -> PointToLine:
-    return loop.state["run"]
-
-
 def _on_line(loop, p) -> bool:
-    rows = _run(loop).rows
-    return bool(rows) and rows[-1]["error_mm"] < p["tolerance_mm"]
+    error_mm = loop.last("error_mm")
+    return error_mm is not None and error_mm < p["tolerance_mm"]
 
 
 def _held_by_push(loop, p) -> bool:
     """The tip's distance has settled within 5 % of push / (k L^2) (and is not ~0)."""
-    run = _run(loop)
-    if len(run.rows) < 10 or run.rate() <= 0:
+    if loop.samples < 10 or loop.rate() <= 0:
         return False
-    expected = abs(p["push_mm_s"]) / run.rate()  # [mm]: (mm/s) / (1/s)
-    return expected > 0.5 and abs(run.rows[-1]["d1_mm"] - expected) < 0.05 * expected
+    expected = abs(p["push_mm_s"]) / loop.rate()  # [mm]: (mm/s) / (1/s)
+    return expected > 0.5 and abs(loop.last("d1_mm") - expected) < 0.05 * expected
 
 
 STEPS = (
@@ -127,7 +122,7 @@ STEPS = (
         "Set slide_mm_s = 20 and play: once on the line, the tip slides along it (the "
         "readout counts the millimetres) and the error stays below the tolerance.",
         lambda loop, p: (
-            p["slide_mm_s"] != 0 and _on_line(loop, p) and abs(_run(loop).free_travel()[0]) > 30.0
+            p["slide_mm_s"] != 0 and _on_line(loop, p) and abs(loop.free_travel()[0]) > 30.0
         ),
     ),
     Step(
@@ -152,7 +147,7 @@ STEPS = (
             p["points"] == Points.TWO
             and p["spin_deg_s"] != 0
             and _on_line(loop, p)
-            and abs(_run(loop).free_travel()[1]) > 30.0
+            and abs(loop.free_travel()[1]) > 30.0
         ),
     ),
     Step(
@@ -176,7 +171,7 @@ STEPS = (
             p["endpoint"] == Endpoint.ECL
             and p["camera_error_mm"] >= 5
             and loop.converged
-            and _run(loop).rows[-1]["true_mm"] < 0.5
+            and loop.last("true_mm") < 0.5
         ),
     ),
 )

@@ -13,9 +13,7 @@ import numpy as np
 
 from app.control.endpoint import Endpoint
 from app.core.fault import ServoFault
-from app.course.runs.point_to_line import PointToLine, rank_and_singular_values
 from app.course.runs.station import INTRINSICS
-from app.course.scene_loop import SceneLoop
 from app.course.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
 from app.course.views.station import (
     BELIEVED,
@@ -38,6 +36,8 @@ from app.imaging.palette import (
     TRUE_VALUE,
 )
 from app.imaging.render import CURRENT, DESIRED, ERROR, TRAIL
+from app.sim.stages.station import rank_and_singular_values
+from app.sim.station_loop import PointToLineLoop
 from app.world.configurations import arm_skeleton_world
 
 __all__ = ["draw_view"]
@@ -55,12 +55,13 @@ def _line_points(S) -> np.ndarray:
     return np.array([S[0] - 0.05 * d, S[1] + 0.35 * d])
 
 
-def _image(run: PointToLine, failed: str) -> np.ndarray:
-    P = run.tools_world()
-    trail = np.array(run.path[-TRAIL_SAMPLES:]).reshape(-1, 3)
+def _image(run: PointToLineLoop, failed: str) -> np.ndarray:
+    S = run.scene.S
+    P = run.scene.tools_world()
+    trail = run.tool_path(TRAIL_SAMPLES)
     lines = [
         *arm_lines(run.arm.true, P[1]),
-        (_line_points(run.S), DESIRED, 2),
+        (_line_points(S), DESIRED, 2),
         (P, CURRENT, 5),
         (trail, TRAIL, 1),
     ]
@@ -68,15 +69,15 @@ def _image(run: PointToLine, failed: str) -> np.ndarray:
         with contextlib.suppress(ServoFault):  # a lost point is reported by the run
             lines.append((_line_points(run.believed()[1]), ERROR, 1))
     marks = [
-        ("ring", run.S[0], DESIRED, "S1"),
-        ("ring", run.S[1], DESIRED, "S2"),
+        ("ring", S[0], DESIRED, "S1"),
+        ("ring", S[1], DESIRED, "S2"),
         ("dot", P[0], CURRENT, "P1"),
     ]
     if run.two:
         marks.append(("dot", P[1], CURRENT, "P2"))
     return camera_image(
-        run.camera,
-        run.fixed.T_world_cam,
+        run.scene.camera,
+        run.scene.fixed.T_world_cam,
         marks,
         lines,
         "fixed camera: the line S1-S2 (green), the rod (orange)",
@@ -96,26 +97,27 @@ def _spin_arrows(axis_point, axis, radius=0.045, n=6, length=0.03):
     return starts, tangents / np.linalg.norm(tangents, axis=1, keepdims=True) * length
 
 
-def _readout(run: PointToLine, P_hat, S_hat) -> str:
-    p = run.params
+def _readout(run: PointToLineLoop, P_hat, S_hat) -> str:
+    law, push_mm_s = run.law, run.task.push_mm_s
+    S, P = run.scene.S, run.scene.tools_world()
     lines = []
     if run.two:
         lines.append("**two points**: Ω = −k1 k (30), T = −k2 E_pl(P1) − Ω × P1 (31)")
     else:
         lines.append("**one point**: u = −k A(P)⁺ E_pl (29)")
-    seen = run.distances_mm(P_hat, S_hat)
-    true = run.distances_mm(run.tools_world(), run.S)
+    seen = law.distances_mm(P_hat, S_hat)
+    true = law.distances_mm(P, S)
     names = ("P1", "P2")
     lines.append(
         "distance to the line: "
         + ", ".join(
             f"{names[i]} {seen[i]:.3f} mm (true {true[i]:.3f} mm)" for i in range(len(seen))
         )
-        + f"; the rod is {run.angle_deg(run.tools_world(), run.S):.2f}° off the line"
+        + f"; the rod is {law.angle_deg(P, S):.2f}° off the line"
     )
-    J = run.error_jacobian(P_hat, S_hat)
+    J = law.error_jacobian(P_hat, S_hat)
     rank, s = rank_and_singular_values(J)
-    slide, spin, _ = run.free_screws(P_hat, S_hat)
+    slide, spin, _ = law.free_screws(P_hat, S_hat)
     free = (
         "slide along the line and any turn about P1 (4 free)"
         if not run.two
@@ -129,10 +131,10 @@ def _readout(run: PointToLine, P_hat, S_hat) -> str:
         f"‖J·spin‖ = {np.linalg.norm(J @ spin):.1e}"
     )
     lines.append(f"the distance decays at k |S2 − S1|² = {run.rate():.2f} 1/s")
-    if p["push_mm_s"] != 0 and run.rate() > 0:
+    if push_mm_s != 0 and run.rate() > 0:
         lines.append(
-            f"a push of {p['push_mm_s']:g} mm/s across the line holds P1 at "
-            f"{abs(p['push_mm_s']) / run.rate():.2f} mm from it (push / (k |S2 − "
+            f"a push of {push_mm_s:g} mm/s across the line holds P1 at "
+            f"{abs(push_mm_s) / run.rate():.2f} mm from it (push / (k |S2 − "
             "S1|²)): a constrained direction"
         )
     if run.settled_at is not None:
@@ -143,16 +145,15 @@ def _readout(run: PointToLine, P_hat, S_hat) -> str:
     return "\n\n".join(lines)
 
 
-def draw_view(loop: SceneLoop) -> View:
-    run: PointToLine = loop.state["run"]
-    arm = run.arm
+def draw_view(run: PointToLineLoop) -> View:
+    arm, S = run.arm, run.scene.S
     failed = run.stop_reason if run.stop_reason and run.stop_reason != "converged" else ""
     image = _image(run, failed)
     intr = INTRINSICS
     cameras = [
         CameraView(
             "fixed camera",
-            run.fixed.T_world_cam,
+            run.scene.fixed.T_world_cam,
             intr.fov_y_rad,
             intr.aspect,
             TOOL,
@@ -164,19 +165,19 @@ def draw_view(loop: SceneLoop) -> View:
         cameras.append(
             CameraView(
                 "believed camera",
-                run.T_world_cam_hat,
+                run.calibration.T_world_cam_hat,
                 intr.fov_y_rad,
                 intr.aspect,
                 BELIEVED,
                 scale=FIXED_FRUSTUM_M,
             )
         )
-    P = run.tools_world()
+    P = run.scene.tools_world()
     shown = P if run.two else P[:1]
     lines = [
-        Polyline("the line S1-S2", _line_points(run.S), GOAL, 0.003),
+        Polyline("the line S1-S2", _line_points(S), GOAL, 0.003),
         Polyline("rod", P, TOOL, 0.008),
-        Polyline("tip path", np.array([*run.path, P[0]]), TOOL, 0.002),
+        Polyline("tip path", np.vstack([run.tool_path(), P[:1]]), TOOL, 0.002),
     ]
     if not arm.error.zero:
         lines.append(
@@ -187,15 +188,16 @@ def draw_view(loop: SceneLoop) -> View:
                 0.006,
             )
         )
-    points = [PointSet("S1, S2", run.S, GOAL, 0.02), PointSet("tool points", shown, TOOL, 0.016)]
-    arrows = [ArrowSet("to the line", shown, _foot(shown, run.S) - shown, TO_GOAL)]
+    points = [PointSet("S1, S2", S, GOAL, 0.02), PointSet("tool points", shown, TOOL, 0.016)]
+    arrows = [ArrowSet("to the line", shown, _foot(shown, S) - shown, TO_GOAL)]
     readout = f"stopped: {run.stop_reason}" if failed else ""
-    now = run.rows[-1]["error_mm"] if run.rows else float("nan")  # [mm] as the controller sees
+    now = run.last("error_mm")  # [mm] as the controller sees
+    now = float("nan") if now is None else now
     try:
         P_hat, S_hat = run.believed()
         if run.endpoint == Endpoint.EOL and run.camera_error:
             lines.append(Polyline("the line as believed", _line_points(S_hat), BELIEVED, 0.002))
-        slide, spin, push = run.free_screws(P_hat, S_hat)
+        slide, spin, push = run.law.free_screws(P_hat, S_hat)
         d, axis = slide[:3], spin[3:]
         starts, tangents = _spin_arrows(P[0], axis)
         arrows += [
@@ -207,17 +209,17 @@ def draw_view(loop: SceneLoop) -> View:
             ),
             ArrowSet("free: turn about the line", starts, tangents, FREE_MOTION),
         ]
-        if run.params["push_mm_s"] != 0:
+        if run.task.push_mm_s != 0:
             arrows.append(
                 ArrowSet(
                     "push across (constrained)",
                     P[:1],
-                    0.06 * np.sign(run.params["push_mm_s"]) * push[None, :3],
+                    0.06 * np.sign(run.task.push_mm_s) * push[None, :3],
                     CONSTRAINED_PUSH,
                 )
             )
         readout = "\n\n".join(filter(None, [readout, _readout(run, P_hat, S_hat)]))
-        now = float(run.distances_mm(P_hat, S_hat).max())  # now, as the readout
+        now = float(run.law.distances_mm(P_hat, S_hat).max())  # now, as the readout
     except ServoFault as fault:
         readout = readout or str(fault)
     t = run.column("t")
@@ -250,5 +252,5 @@ def draw_view(loop: SceneLoop) -> View:
         plots=plots,
         readout=readout,
         metric=f"distance to the line {now:.2f} mm (controller), rod "
-        f"{run.angle_deg(P, run.S):.1f}° off the line",
+        f"{run.law.angle_deg(P, S):.1f}° off the line",
     )

@@ -11,9 +11,7 @@ import numpy as np
 from app.control.endpoint import Endpoint
 from app.core import geometry as geo
 from app.core.fault import ServoFault
-from app.course.runs.point_to_point import CameraMount, PointToPoint, Screw
-from app.course.runs.station import INTRINSICS, PERIOD_S, Station
-from app.course.scene_loop import SceneLoop
+from app.course.runs.station import INTRINSICS
 from app.course.view import ArrowSet, CameraView, Frame, ImagePanel, Plot, PointSet, Polyline, View
 from app.course.views.station import (
     BELIEVED,
@@ -28,6 +26,8 @@ from app.course.views.station import (
 )
 from app.imaging.palette import HAND_ROTATION, MID_GREY, TO_GOAL, TRUE_VALUE
 from app.imaging.render import CURRENT, DESIRED, ERROR, TRAIL
+from app.sim.stages.station import CameraMount, Screw
+from app.sim.station_loop import PointToPointLoop, StationLoop
 from app.world.configurations import arm_skeleton_world
 
 __all__ = ["LAWS", "draw_view", "error_plots"]
@@ -40,29 +40,30 @@ LAWS = {  # (camera, endpoint): the law, as the readout writes it
 }
 
 
-def _image(run: PointToPoint, failed: str) -> np.ndarray:
+def _image(run: PointToPointLoop, failed: str) -> np.ndarray:
     """What the camera in use sees (RGB)."""
-    camera, endpoint, _ = run.kind
-    P = run.tool_world()
-    trail = np.array(run.path[-TRAIL_SAMPLES:]).reshape(-1, 3)
-    marks = [("ring", run.S, DESIRED, "S"), ("dot", P, CURRENT, "")]
-    if camera == CameraMount.FIXED:
+    scene = run.scene
+    P, S = scene.tool_world(), scene.S[0]
+    trail = run.tool_path(TRAIL_SAMPLES)
+    marks = [("ring", S, DESIRED, "S"), ("dot", P, CURRENT, "")]
+    if run.fixed_camera:
         lines = [*arm_lines(run.arm.true, P), (trail, TRAIL, 1)]
-        if endpoint == Endpoint.EOL and np.linalg.norm(run.S_believed() - run.S) > 1e-4:
+        if run.endpoint == Endpoint.EOL and np.linalg.norm(run.S_believed() - S) > 1e-4:
             marks.append(("cross", run.S_believed(), ERROR, "S as believed"))
         caption = "fixed camera"
     else:
         lines = []
-        if endpoint == Endpoint.EOL:  # where (23) brings S in this image: ^cS = ^c x_e_hat(^eP)
-            S_cam_goal = geo.transform_points(geo.inverse(run.T_ee_cam_hat), run.P_ee[None])
+        if run.endpoint == Endpoint.EOL:  # where (23) brings S here: ^cS = ^c x_e_hat(^eP)
+            T_cam_ee_hat = geo.inverse(run.calibration.T_ee_cam_hat)
+            S_cam_goal = geo.transform_points(T_cam_ee_hat, scene.P_ee)
             goal_world = geo.transform_points(run.T_world_cam(), S_cam_goal)[0]
             if np.linalg.norm(goal_world - P) > 1e-4:
                 marks.append(("cross", goal_world, ERROR, "EOL brings S here"))
         caption = "hand camera (eye-in-hand): the fingertip stays put, S moves"
-    return camera_image(run.camera, run.T_world_cam(), marks, lines, caption, failed)
+    return camera_image(scene.camera, run.T_world_cam(), marks, lines, caption, failed)
 
 
-def error_plots(run: Station, title: str) -> list[Plot]:
+def error_plots(run: StationLoop, title: str) -> list[Plot]:
     """The error seen and the true one against ``E0 exp(-k t)`` (log scale), and the hand's
     rotation since the start."""
     t = run.column("t")
@@ -85,21 +86,21 @@ def error_plots(run: Station, title: str) -> list[Plot]:
     ]
 
 
-def _readout(run: PointToPoint, last: dict | None, now_err: float, now_true: float) -> str:
-    camera, endpoint, screw = run.kind
+def _readout(run: PointToPointLoop, now_err: float | None, now_true: float) -> str:
+    camera, endpoint, screw = run.mount, run.endpoint, run.screw
     full = screw != Screw.THREE_DOF
     lines_md = [
         f"**{camera} camera, {endpoint}, {screw}**: {LAWS[(camera, endpoint)]}"
         + ("; then u = A(P)⁺ u3, eq (27)" if full and camera == CameraMount.FIXED else "")
         + ("; then ᵉu = A(ᵉP)⁺ ᵉu3, eq (28)" if full and camera != CameraMount.FIXED else ""),
-        (f"error the controller sees ‖E‖ = {now_err:.3f} mm; " if last else "")
+        (f"error the controller sees ‖E‖ = {now_err:.3f} mm; " if now_err is not None else "")
         + f"true ‖P − S‖ = {now_true:.3f} mm",
     ]
     if endpoint == Endpoint.EOL:
         if camera == CameraMount.FIXED:
             lines_md.append(
                 f"EOL ends where x̂_e(ᵉP) = x̂_c(ᶜS): the camera error moves S by "
-                f"{1e3 * np.linalg.norm(run.S_believed() - run.S):.2f} mm, the kinematic "
+                f"{1e3 * np.linalg.norm(run.S_believed() - run.scene.S[0]):.2f} mm, the kinematic "
                 f"model misplaces P by {run.kinematic_offset_mm():.2f} mm (now)"
             )
         else:
@@ -110,7 +111,7 @@ def _readout(run: PointToPoint, last: dict | None, now_err: float, now_true: flo
             )
     else:
         lines_md.append("ECL: the error vanishes only when the camera sees P on S")
-    k, T = run.params["gain"], PERIOD_S
+    k, T = run.task.gain, run.settings.period
     e = run.column("error_mm")
     if len(e) > 2 and e[-2] > 0:
         lines_md.append(
@@ -124,29 +125,29 @@ def _readout(run: PointToPoint, last: dict | None, now_err: float, now_true: flo
     return "\n\n".join(lines_md)
 
 
-def draw_view(loop: SceneLoop) -> View:
+def draw_view(run: PointToPointLoop) -> View:
     """The lesson's view of its loop."""
-    run: PointToPoint = loop.state["run"]
-    camera, endpoint, _ = run.kind
+    endpoint = run.endpoint
     arm = run.arm
     failed = run.stop_reason if run.stop_reason and run.stop_reason != "converged" else ""
     image = _image(run, failed)
     T_world_cam = run.T_world_cam()
     intr = INTRINSICS
-    fixed = camera == CameraMount.FIXED
+    fixed = run.fixed_camera
     cam_name = "fixed camera" if fixed else "hand camera"
     size = FIXED_FRUSTUM_M if fixed else HAND_FRUSTUM_M
     cameras = [CameraView(cam_name, T_world_cam, intr.fov_y_rad, intr.aspect, TOOL, image, size)]
     if run.camera_error:
-        believed = run.T_world_cam_hat if fixed else (arm.T_world_ee() @ run.T_ee_cam_hat)
+        hats = run.calibration
+        believed = hats.T_world_cam_hat if fixed else (arm.T_world_ee() @ hats.T_ee_cam_hat)
         cameras.append(
             CameraView(
                 "believed camera", believed, intr.fov_y_rad, intr.aspect, BELIEVED, scale=size
             )
         )
-    P = run.tool_world()
-    points = [PointSet("S", run.S[None], GOAL, 0.022), PointSet("tool point P", P[None], TOOL)]
-    lines = [Polyline("tool path", np.array([*run.path, P]), TOOL)]
+    P, S = run.scene.tool_world(), run.scene.S[0]
+    points = [PointSet("S", S[None], GOAL, 0.022), PointSet("tool point P", P[None], TOOL)]
+    lines = [Polyline("tool path", np.vstack([run.tool_path(), P[None]]), TOOL)]
     if not arm.error.zero:
         lines.append(
             Polyline(
@@ -163,18 +164,18 @@ def draw_view(loop: SceneLoop) -> View:
     velocity = np.zeros(3)
     if not run.stop_reason:
         try:
-            s = run.sense()
+            s = run.preview()
             v_world = geo.screw_transform(arm.T_world_ee() @ s.T_ee_frame, s.screw)
             velocity = v_world[:3] + np.cross(v_world[3:], P)  # (12): the velocity of P
-        except (ServoFault, ValueError):
+        except ServoFault:
             pass
     arrows = [
-        ArrowSet("P to S", P[None], (run.S - P)[None], TO_GOAL),
+        ArrowSet("P to S", P[None], (S - P)[None], TO_GOAL),
         ArrowSet("velocity of P x 0.5 s", P[None], velocity[None], TOOL, 0.5),
     ]
-    last = run.rows[-1] if run.rows else None
-    now_err = last["error_mm"] if last else float("nan")
-    now_true = last["true_mm"] if last else 1e3 * float(np.linalg.norm(P - run.S))
+    now_err, now_true = run.last("error_mm"), run.last("true_mm")
+    if now_true is None:
+        now_true = 1e3 * float(np.linalg.norm(P - S))
     return View(
         frames=[Frame("world", np.eye(4), 0.2, "0"), Frame("hand", arm.T_world_ee(), 0.08, "e")],
         cameras=cameras,
@@ -184,7 +185,7 @@ def draw_view(loop: SceneLoop) -> View:
         arm_q=arm.q.copy(),
         images=[ImagePanel("camera", image, "what the camera in use sees")],
         plots=error_plots(run, "‖E‖ and ‖P − S‖"),
-        readout=_readout(run, last, now_err, now_true),
+        readout=_readout(run, now_err, now_true),
         metric=f"‖P − S‖ = {now_true:.2f} mm"
-        + (f" (controller sees {now_err:.2f} mm)" if last else " (press Play)"),
+        + (f" (controller sees {now_err:.2f} mm)" if now_err is not None else " (press Play)"),
     )

@@ -1,4 +1,4 @@
-"""How a :class:`~app.course.runs.station.Station` run is drawn (both lessons of tutorial IV-A).
+"""How a :class:`~app.sim.station_loop.StationLoop` run is drawn (both lessons of tutorial IV-A).
 
 The 3D colours of the goal, the tool and the believed model, the cameras' frustum sizes and
 the trail's length; the synthetic camera image of world points and polylines (rings, dots,
