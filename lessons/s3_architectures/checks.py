@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.control.endpoint import Endpoint
+from app.course.claims import eol_grows_ecl_zero
 from app.course.lesson import Check, CheckResult, Claim, find_param, resolve_params
 from app.course.runs.architectures import Task, metrics
 from app.robot.joint_servo import overshoot, sampled_equivalent
@@ -99,21 +100,13 @@ def check_eol_ecl() -> CheckResult:
             else:
                 ecl.append(m["final_true_error_mm"])
     eol, ecl, predicted, residual = map(np.array, (eol, ecl, predicted, residual))
-    miss = np.abs(eol - predicted)  # [mm] how far EOL ends from where it must
     fmt = ", ".join
     return CheckResult.of(
         f"camera calibration error {fmt(f'{e:g} mm/{e / 20:g} deg' for e in errors_mm)}: "
         f"EOL ends at {fmt(f'{v:.2f}' for v in eol)} mm from S (predicted "
         f"{fmt(f'{v:.2f}' for v in predicted)} mm, each within its residual < {tol:g} mm); "
         f"ECL at {fmt(f'{v:.3f}' for v in ecl)} mm (< {tol:g} mm)",
-        Claim.holds("all-converge", converged),
-        Claim.above("eol-growth-mm", float(np.min(np.diff(eol))), 0.0),
-        Claim.holds(
-            "eol-ends-as-predicted",
-            np.all(miss <= residual + 1e-9),
-            float(np.max(miss - residual)),
-        ),
-        Claim.below("ecl-end-mm", float(np.max(ecl)), tol),
+        *eol_grows_ecl_zero(converged, eol, predicted, residual, ecl, tol),
     )
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.control.endpoint import Endpoint
+from app.course.claims import eol_grows_ecl_zero
 from app.course.lesson import Check, CheckResult, Claim
 from app.course.runs.point_to_point import CameraMount, Screw
 from app.course.runs.station import PERIOD_S
@@ -43,21 +44,13 @@ def check_fixed_eol_camera_error() -> CheckResult:
                 ecl.append(m["final_true_error_mm"])
     eol, predicted, residual, ecl = map(np.array, (eol, predicted, residual, ecl))
     tol = CHECK_TOLERANCE_MM
-    miss = np.abs(eol - predicted)  # [mm] how far EOL ends from where it must
     f = ", ".join
     return CheckResult.of(
         f"fixed camera, pose error {f(f'{e:g} mm/{e / 20:g} deg' for e in errors)}"
         f": EOL ends {f(f'{v:.3f}' for v in eol)} mm from S (predicted "
         f"{f(f'{v:.3f}' for v in predicted)} mm, within the residual < {tol:g} "
         f"mm); ECL ends {f(f'{v:.4f}' for v in ecl)} mm from S",
-        Claim.holds("all-converge", converged),
-        Claim.above("eol-growth-mm", float(np.min(np.diff(eol))), 0.0),
-        Claim.holds(
-            "eol-ends-as-predicted",
-            np.all(miss <= residual + 1e-9),
-            float(np.max(miss - residual)),
-        ),
-        Claim.below("ecl-end-mm", float(np.max(ecl)), tol),
+        *eol_grows_ecl_zero(converged, eol, predicted, residual, ecl, tol),
     )
 
 
