@@ -13,9 +13,13 @@ from app.core import geometry as geo
 from app.core.camera import Intrinsics
 from app.core.features import jacobian_camera_motion, jacobian_point_motion
 from app.course.lesson import get_lesson
+from app.course.runs.stereo import believed_rig
 from app.robot import devices
-from app.sim import stereo_line_loop, stereo_point_loop
+from app.sim import stereo_point_loop
+from app.sim.latency import LatencyLine
+from app.sim.stages import stereo as stereo_stages
 from app.world.stereo_rig import StereoRig
+from lessons import s5e1_stereo_point as lesson_5e1
 from lessons.s5a_image_jacobian import checks as checks_5a
 from lessons.s5a_image_jacobian import model as model_5a
 from lessons.s5c_inverse_and_null_space import checks as checks_5c
@@ -237,13 +241,45 @@ def test_5e_point_epipolar_fails_on_an_inverted_relative_rotation(monkeypatch, c
 
 def test_5e_point_convergence_fails_on_a_law_of_the_wrong_sign(monkeypatch, check_fails):
     """u = K J^+ (f - f_d): the error taken the wrong way round."""
-    law = stereo_point_loop.control
+    law = stereo_stages.point_velocity
     monkeypatch.setattr(
-        stereo_point_loop,
-        "control",
-        lambda rig, P, f_goal, gain, rows: -law(rig, P, f_goal, gain, rows),
+        stereo_stages,
+        "point_velocity",
+        lambda rig, px, f_goal, gain, rows: -law(rig, px, f_goal, gain, rows),
     )
     check_fails(LESSON_5E1, "reduced-converges", "all-4-converged", "drop-one-v-converged")
+
+
+def test_5e_point_calibration_fails_on_a_goal_image_predicted_not_taught(monkeypatch, check_fails):
+    """f_d projected from the 3D goal through the believed cameras (the check's errors) instead
+    of measured at S: the servo then ends where the believed cameras put S, not at S."""
+
+    def predicted(rig, goal):
+        out = []
+        for cam in believed_rig(rig, lesson_5e1.ERRORS_SET).cameras:
+            P_cam = geo.transform_points(cam.T_cam_world_believed, np.asarray(goal)[None])
+            uv = cam.intrinsics_believed.focal_m * P_cam[:, :2] / P_cam[:, 2:3]
+            out.append(cam.intrinsics_believed.image_to_px(uv))
+        return out
+
+    monkeypatch.setattr(stereo_point_loop, "taught_goal_px", predicted)
+    check_fails(LESSON_5E1, "calibration-free-goal", "error-m", "triangulated-S-off-mm")
+
+
+def test_5e_point_delay_fails_on_a_dropped_latency(monkeypatch, check_fails):
+    """The latency line told the delay but holding none: the swings the roots predict vanish."""
+    set_delay = LatencyLine.set_delay
+    monkeypatch.setattr(LatencyLine, "set_delay", lambda self, delay: set_delay(self, 0.0))
+    check_fails(LESSON_5E1, "delay-gain-bound", "above-grows", "below-growth")
+
+
+def test_5e_point_delay_fails_on_a_delay_one_sample_short(monkeypatch, check_fails):
+    """d - 1 samples held where d were asked: the bound and the swings move."""
+    set_delay = LatencyLine.set_delay
+    monkeypatch.setattr(
+        LatencyLine, "set_delay", lambda self, delay: set_delay(self, max(delay - 1.0, 0.0))
+    )
+    check_fails(LESSON_5E1, "delay-gain-bound", "above-growth", "above-period-samples")
 
 
 # --- 5e-stereo-line ---------------------------------------------------------------------------
@@ -263,18 +299,24 @@ def test_5e_line_jacobian_fails_on_the_cross_product_the_wrong_way_round(monkeyp
 
 
 def test_5e_line_calibration_free_fails_on_lines_projected_not_measured(monkeypatch, check_fails):
-    """The stationing points' images predicted from their 3D coordinates through the believed
-    cameras instead of measured: the line is then where the calibration thinks it is."""
-    measured = stereo_line_loop.Sight.__init__
+    """The stationing points' images predicted from their 3D coordinates (the lesson's S, at
+    its default tilt) through the believed cameras instead of measured: the line is then
+    where the calibration thinks it is."""
+    measured = stereo_stages.Sight.__init__
+    S = scene_5e2.stationing_points(
+        scene_5e2.make_rig(), 35.0, scene_5e2.tool_points_ee(devices.PandaArm())
+    )
 
-    def projected_lines(self, rig, P_tool, S, noise_px, rng):
-        measured(self, rig, P_tool, S, noise_px, rng)
+    def projected_lines(self, rig, px_tool, px_station=None):
+        measured(self, rig, px_tool, px_station)
+        if px_station is None:
+            return
         self.uv_station = []
         for cam in rig.cameras:
             P_cam = geo.transform_points(cam.T_cam_world_believed, S)
             self.uv_station.append(cam.intrinsics_believed.focal_m * P_cam[:, :2] / P_cam[:, 2:3])
 
-    monkeypatch.setattr(stereo_line_loop.Sight, "__init__", projected_lines)
+    monkeypatch.setattr(stereo_stages.Sight, "__init__", projected_lines)
     check_fails(LESSON_5E2, "calibration-free", "zero-on-line", "2-dof-on-lines-mm")
 
 

@@ -150,7 +150,9 @@ def test_bad_values_are_refused_with_a_message() -> None:
     with pytest.raises(ParamError, match="estimator"):
         LESSON.resolve({"estimator": "magic"})
     with pytest.raises(ParamError, match=re.escape("one of ellipse | plane | points6 | ekf")):
-        LESSON.resolve(texts={"estimator": "4 coplanar points"})  # a label, not a key
+        LESSON.resolve(texts={"estimator": "4 points"})  # neither a key nor a label
+    # the label the dropdown shows is taken for its key
+    assert LESSON.resolve(texts={"estimator": "4 coplanar points"})["estimator"] == "plane"
     with pytest.raises(ParamError, match="out of range"):
         LESSON.resolve({"noise_px": -1.0})
 

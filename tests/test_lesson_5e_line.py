@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from app.control import stereo as sv
-from app.sim.stereo_line_loop import Sight
+from app.sim.stereo_line_loop import Sight, to_line_m
 from lessons.s5e2_stereo_line import LESSON
 from lessons.s5e2_stereo_line.checks import _goal_points
 from lessons.s5e2_stereo_line.scene import TASKS, line_direction, make_rig
@@ -72,7 +72,7 @@ def test_at_the_singular_tilt_l_is_the_other_cameras_epipolar_line() -> None:
     """Step 5's picture: in each image, L's image is the epipolar line of P1's other image."""
     rig = make_rig()
     P, S = _goal_points(rig, 0.0)
-    sight = Sight(rig, P, S, 0.0, np.random.default_rng())
+    sight = Sight.measured(rig, P, S)
     for i in range(2):
         epi = rig.fundamental(1 - i, i) @ np.append(sight.px_tool[1 - i][0], 1.0)
         st = sight.px_station[i]
@@ -93,7 +93,7 @@ def _noisy_rms_mm(noise_px: float, tilt_deg: float) -> float:
     for _ in range(250):
         assert loop.step(), loop.stop_reason  # noise never stops the run: no blow-up
     assert not loop.converged
-    tail = np.array([r["P1_to_line_mm"] for r in loop.rows[-150:]])
+    tail = np.array(loop.recorder.rows["P1_to_line_mm"][-150:])
     return float(np.sqrt(np.mean(tail**2)))
 
 
@@ -121,22 +121,26 @@ def test_pixel_noise_moves_p1_off_l_in_proportion_and_less_when_the_planes_open(
     ],  # fmt: skip
 )
 def test_the_sliders_extremes_still_servo_onto_the_lines(extreme) -> None:
-    loop = LESSON.build(LESSON.resolve(extreme)).run()
-    assert loop.converged, loop.stop_reason
-    assert max(loop.rows[-1][f"P{i}_to_line_mm"] for i in (1, 2, 3)) < 0.01
+    trace = LESSON.build(LESSON.resolve(extreme)).run()
+    assert trace.stop_reason == "converged"
+    assert max(trace.columns[f"P{i}_to_line_mm"][-1] for i in (1, 2, 3)) < 0.01
 
 
 def test_a_point_outside_an_image_stops_the_run_and_is_shown() -> None:
     loop = LESSON.build(LESSON.defaults())
-    servo = loop.state["servo"]
-    servo.S = servo.S + [0.0, -3.0, 0.0]  # behind the rig: out of both images
+    loop.cell.fixed_world = loop.S + [0.0, -3.0, 0.0]  # behind the rig: out of both images
     assert not loop.step()
-    assert "left a camera's image" in loop.stop_reason
+    assert loop.stop_reason == "S1 is behind camera 1: it cannot be seen"
     assert "outside a camera's image" in loop.view().readout
+    loop = LESSON.build(LESSON.defaults())
+    loop.cell.fixed_world = loop.S + [0.0, 0.0, 0.5]  # above the images
+    assert not loop.step()
+    assert loop.stop_reason.startswith("S1 left camera 1's image at (")
 
 
 def test_the_view_shows_the_singular_configuration() -> None:
-    loop = LESSON.build(LESSON.resolve({"line_tilt_deg": 0.0})).run()
+    loop = LESSON.build(LESSON.resolve({"line_tilt_deg": 0.0}))
+    loop.run()
     view = loop.view()
     assert "singular configuration" in view.readout
     assert "**rank 1** of 2" in view.readout
@@ -150,7 +154,8 @@ def test_a_new_task_is_not_done_by_the_old_tasks_convergence() -> None:
     """Converged on 2-DOF, then task = 6-DOF: the run is no longer converged, step 4 waits for
     play, and the status line reports the worst of the task's points."""
     params = LESSON.defaults()
-    loop = LESSON.build(params).run()
+    loop = LESSON.build(params)
+    loop.run()
     assert loop.converged
     six = LESSON.resolve({**params, "task": SIX})
     LESSON.configure(loop, six)
@@ -158,3 +163,28 @@ def test_a_new_task_is_not_done_by_the_old_tasks_convergence() -> None:
     assert "worst of P1, P2, P3" in loop.view().metric
     loop.run()
     assert loop.converged and LESSON.steps[3].done(loop, six)
+
+
+def test_each_sample_records_the_state_its_command_led_to() -> None:
+    """The record's columns of the outcome are those of the tool after the sample's move."""
+    loop = LESSON.build(LESSON.resolve({"task": SIX}))
+    for _ in range(5):
+        assert loop.step()
+        P, rows = loop.tool_world(), loop.recorder.rows
+        np.testing.assert_array_equal(rows["P1_world"][-1], P[0])
+        for i in range(3):
+            assert rows[f"P{i + 1}_to_line_mm"][-1] == 1e3 * to_line_m(loop.S, P, i)
+    assert loop.recorder.rows["rows"][-1] == 6
+
+
+def test_a_noisy_run_is_a_pure_function_of_its_seed() -> None:
+    def trace(seed):
+        loop = LESSON.build(LESSON.resolve({"noise_px": 0.5, "seed": seed}))
+        for _ in range(40):
+            loop.step()
+        return loop.trace()
+
+    a, b, c = trace(3), trace(3), trace(4)
+    for name in a.columns:
+        np.testing.assert_array_equal(a.columns[name], b.columns[name], err_msg=name)
+    assert not np.array_equal(a.P1_world, c.P1_world)

@@ -285,7 +285,7 @@ class Pipeline(RunState):
         if "limited" in self.recorder.rows:
             self.recorder.rows["limited"][-1] = limited
         self.acted()
-        return True
+        return not self.stopped  # acted() may end the run on what the act stage did
 
     def acted(self) -> None:
         """After stage 5 of a sample: a loop whose act stage decides part of the sample's

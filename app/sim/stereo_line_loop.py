@@ -1,147 +1,102 @@
-"""Two fixed cameras servo tool points to lines (tutorial V-E-2, eqs 57-59): what the cameras
-see, and the loop's step.
+"""Two fixed cameras servo tool points to lines (tutorial V-E-2, eqs 57-59): the pipeline
+composed of the stereo stages (:mod:`app.sim.stages.stereo`).
 
 An arm holds a rigid tool with points ``P_ee`` (in the hand frame); stationing points ``S``
 fixed in the world define the lines (a :class:`~app.control.stereo.LineTask` puts tool point
-``point`` on the line through ``S[line[0]]`` and ``S[line[1]]``). Each sample the rig measures
-all of them (pixels plus seeded noise, through the believed calibration), the triple
-products (57) stacked as (58) with their Jacobian (59) give the law ``u = -K J^+ e``, a screw
-about the triangulated tip (the first tool point) in base axes, and the arm resolves it over
-the period. The errors vanish exactly when the points are on their lines, whatever the
-cameras' calibration.
+``point`` on the line through ``S[line[0]]`` and ``S[line[1]]``).
 
-Image-plane coordinates (u, v) are metres (focal ``lambda``); pixels only in the images.
+1. **sense**: both cameras' true projections of the tool points and the stationing points;
+2. **extract**: measured pixels = true pixels + Gaussian noise (seeded);
+3. **estimate**: what the *believed* cameras make of them (:class:`Sight`);
+4. **law**: the triple products (57) stacked as (58) with their Jacobian (59) give
+   ``u = -K J^+ e``, a screw about the triangulated tip (the first tool point), base axes;
+5. **act**: the screw passes the latency line and the arm resolves it about its tip.
+
+The errors vanish exactly when the points are on their lines, whatever the cameras'
+calibration. Image-plane coordinates (u, v) are metres (focal ``lambda``); pixels only in
+the images.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
-from app.control import stereo as sv
 from app.control.pbvs_point import distance_to_line
 from app.control.stereo import LineTask
-from app.core import geometry as geo
-from app.estimation.stereo import triangulate_rig
-from app.robot.devices import PandaArm
+from app.sim.pipeline import LoopSettings
+from app.sim.stages.stereo import PointToLineLaw, RigProjections, Sight, StereoCell, StereoServo
 from app.world.stereo_rig import StereoRig
 
-__all__ = ["Sight", "StereoLineServo", "to_line_m"]
+__all__ = ["RIGID_TASK", "Sight", "StereoLineServo", "to_line_m"]
 
-
-class Sight:
-    """What the cameras see at one sample, through the believed calibration."""
-
-    def __init__(self, rig: StereoRig, P_tool, S, noise_px: float, rng: np.random.Generator):
-        self.px_tool = rig.measure(P_tool, noise_px, rng)  # per camera (3,2) [px]
-        self.px_station = rig.measure(S, noise_px, rng)  # per camera (4,2) [px]
-        self.seen = all(np.all(np.isfinite(p)) for p in (*self.px_tool, *self.px_station))
-        self.uv_tool = [c.believed_uv(p) for c, p in zip(rig.cameras, self.px_tool, strict=True)]
-        self.uv_station = [
-            c.believed_uv(p) for c, p in zip(rig.cameras, self.px_station, strict=True)
-        ]
-        self.focals = [c.intrinsics_believed.focal_m for c in rig.cameras]
-        self.rig = rig
-
-    def distances_px(self, tasks: Sequence[LineTask]) -> np.ndarray:
-        """Each task's image distance in each camera [px, believed pixel size]: point to line."""
-        out = []
-        for task in tasks:
-            for cam, tool, st in zip(self.rig.cameras, self.uv_tool, self.uv_station, strict=True):
-                d = sv.image_line_distance(st[task.line[0]], st[task.line[1]], tool[task.point])
-                out.append(d / cam.intrinsics_believed.pixel_size_m[0])
-        return np.array(out)
-
-    def jacobian(self, tasks: Sequence[LineTask]) -> tuple[np.ndarray, np.ndarray]:
-        """(J, e): (59) and (58) for the tool screw about the triangulated tip, base axes."""
-        P_est = triangulate_rig(self.rig, self.px_tool).points_a
-        T_world_F = geo.make_pose(None, P_est[0])
-        T_cams_F, depths = [], []
-        for cam in self.rig.cameras:
-            T_cam_world = cam.T_cam_world_believed
-            T_cams_F.append(T_cam_world @ T_world_F)
-            depths.append(geo.transform_points(T_cam_world, P_est)[:, 2])
-        J = sv.line_jacobian(self.uv_tool, self.uv_station, depths, self.focals, T_cams_F, tasks)
-        e = sv.line_errors(self.uv_tool, self.uv_station, self.focals, tasks)
-        return J, e
+# Each tool point's line in the record: P1 and P2 to L (S1 S2), P3 to M (S3 S4).
+RIGID_TASK = (LineTask(0, (0, 1)), LineTask(1, (0, 1)), LineTask(2, (2, 3)))
 
 
 def to_line_m(S: np.ndarray, P: np.ndarray, i: int) -> float:
     """Tool point i's 3D distance [m] from its line: L (S1 S2) for P1 and P2, M (S3 S4) for P3."""
-    A, B = (S[0], S[1]) if i < 2 else (S[2], S[3])
-    return distance_to_line(P[i], A, B)
+    a, b = RIGID_TASK[i].line
+    return distance_to_line(P[i], S[a], S[b])
 
 
-class StereoLineServo:
-    """The state of one point-to-line stereo servo run and its step.
+class StereoLineServo(StereoServo):
+    """The point-to-line stereo servo (see the module doc).
 
-    ``rig`` (what is believed of it may change between samples), the ``arm`` and the tool's
-    points ``P_ee`` (3,3) [m] in its hand, the stationing points ``S`` (4,3) [m]; ``rng`` draws
-    the pixel noise. The run has converged when every image point of the task is within
-    ``tolerance_px`` of its image line; ``trail`` and ``trail_px`` keep the last
-    ``trail_samples`` positions of P1 (world [m], and each camera's pixels); ``limited`` the
-    last report of a joint or velocity limit (None if none was met).
+    ``cell``: the arm, the tool's points (3,3) [m] in its hand and the stationing points
+    (4,3) [m]; ``believed``: the rig the controller believes; ``tasks`` stacked in (58) and
+    ``gain`` K [1/s] (both may change between samples). The run has converged when every
+    image point of the task is within ``tolerance_px`` of its image line. The record holds,
+    per sample, ``rows`` and ``sigma_ratio`` of J and, after its move, ``image_px``,
+    ``P{i}_to_line_mm``, ``P1_world`` [m] and ``limited``.
     """
 
     def __init__(
         self,
-        rig: StereoRig,
-        arm: PandaArm,
-        P_ee: np.ndarray,
-        S: np.ndarray,
-        rng: np.random.Generator,
+        cell: StereoCell,
+        believed: StereoRig,
+        tasks: Sequence[LineTask],
+        gain: float,
         tolerance_px: float,
-        trail_samples: int,
+        settings: LoopSettings,
+        run_steps: int,
+        seed: int = 0,
+        meta: dict | None = None,
+        draw: Callable[[StereoLineServo], Any] | None = None,
     ):
-        self.rig, self.arm, self.P_ee, self.S, self.rng = rig, arm, P_ee, S, rng
-        self.tolerance_px = tolerance_px
-        self.trail_samples = trail_samples
-        self.trail: list[np.ndarray] = []
-        self.trail_px: list[list[np.ndarray]] = [[] for _ in rig.cameras]
-        self.limited = None
+        law = PointToLineLaw(tasks, gain, tolerance_px, RIGID_TASK)
+        sense = RigProjections(
+            [f"P{i + 1}" for i in range(len(cell.tool_ee))],
+            [f"S{i + 1}" for i in range(len(cell.fixed_world))],
+        )
+        metric_columns = [name for name in law.columns if name != "P1_world"]
+        super().__init__(cell, sense, believed, law, law.columns, metric_columns, settings,
+                         run_steps, seed, meta, draw)  # fmt: skip
+
+    @property
+    def arm(self):
+        return self.world.device
+
+    @property
+    def S(self) -> np.ndarray:
+        """The stationing points (4,3) [m]."""
+        return self.world.fixed_world
+
+    @property
+    def tasks(self) -> tuple[LineTask, ...]:
+        """The tasks stacked in (58) (assigning them changes the law at the next sample)."""
+        return self.law.tasks
+
+    @tasks.setter
+    def tasks(self, tasks: Sequence[LineTask]) -> None:
+        self.law.tasks = tuple(tasks)
 
     def tool_world(self) -> np.ndarray:
         """The tool's points (3,3) [m] in the world, now."""
-        return geo.transform_points(self.arm.T_world_ee(), self.P_ee)
+        return self.world.tool_world()
 
-    def step(
-        self, dt: float, tasks: Sequence[LineTask], gain: float, noise_px: float
-    ) -> tuple[dict | None, str | None]:
-        """One sample of ``dt`` [s]: sense (with ``noise_px`` [px] of noise), the law
-        ``u = -K J^+ e`` with ``gain`` K [1/s] on ``tasks``, the arm moved.
-
-        Returns the sample's record (``rows`` of (58) it served, the worst image distance
-        ``image_px`` after the move, ``sigma_ratio`` of J, each tool point's 3D distance to its
-        line ``P{i}_to_line_mm``; None when no sample was taken) and why the run stops (None
-        while it goes on).
-        """
-        P = self.tool_world()
-        sight = Sight(self.rig, P, self.S, noise_px, self.rng)
-        if not sight.seen:
-            return None, "a point left a camera's image"
-        J, e = sight.jacobian(tasks)
-        u = -gain * np.linalg.pinv(J) @ e  # screw about the tip, base axes [m/s, rad/s]
-        T_ee_F = geo.inverse(self.arm.T_world_ee()) @ geo.make_pose(None, P[0])
-        report = self.arm.apply(u, T_ee_F, dt)
-        P = self.tool_world()
-        after = Sight(self.rig, P, self.S, 0.0, self.rng)
-        dist_px = after.distances_px(tasks) if after.seen else np.full(2 * len(tasks), np.nan)
-        s = np.linalg.svd(J, compute_uv=False)
-        row = dict(
-            rows=2 * len(tasks),  # of (58): which task this sample served
-            image_px=float(np.max(dist_px)),
-            sigma_ratio=float(s[-1] / s[0]),
-            **{f"P{i + 1}_to_line_mm": 1e3 * to_line_m(self.S, P, i) for i in range(3)},
-        )
-        n = self.trail_samples
-        self.trail = (self.trail + [P[0]])[-n:]
-        for i, cam in enumerate(self.rig.cameras):
-            self.trail_px[i] = (self.trail_px[i] + [cam.measure(P[:1])[0]])[-n:]
-        if report.limited:
-            self.limited = report
-        if not after.seen:
-            return row, "a point left a camera's image"
-        if row["image_px"] < self.tolerance_px:
-            return row, "converged"
-        return row, None
+    def trail(self, samples: int) -> np.ndarray:
+        """P1's positions (M,3) [m] after the last ``samples`` samples."""
+        return np.asarray(self.recorder.rows["P1_world"][-samples:], dtype=float).reshape(-1, 3)

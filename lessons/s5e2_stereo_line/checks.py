@@ -52,13 +52,13 @@ def check_jacobian() -> CheckResult:
         xi = np.concatenate([rng.uniform(-0.05, 0.05, 3), rng.uniform(-0.2, 0.2, 3)])
         P = geo.transform_points(geo.exp_screw(xi, 1.0), P_goal)
         for tasks in TASKS.values():
-            J, _ = Sight(rig, P, S, 0.0, rng).jacobian(tasks)
+            J, _ = Sight.measured(rig, P, S, 0.0, rng).jacobian(tasks)
             for _ in range(3):
                 u = rng.normal(size=6) * [0.1, 0.1, 0.1, 1.0, 1.0, 1.0]
                 moved = [
                     P[0] + geo.transform_points(geo.exp_screw(u, s), P - P[0]) for s in (h, -h)
                 ]
-                e = [Sight(rig, M, S, 0.0, rng).jacobian(tasks)[1] for M in moved]
+                e = [Sight.measured(rig, M, S, 0.0, rng).jacobian(tasks)[1] for M in moved]
                 fd = (e[0] - e[1]) / (2 * h)
                 worst = max(worst, float(np.abs(J @ u - fd).max() / np.abs(fd).max()))
     return CheckResult.of(
@@ -78,13 +78,16 @@ def check_calibration_free() -> CheckResult:
         P = np.tile(S[1] + s * (S[0] - S[1]), (3, 1))
         n = np.cross(S[0] - S[1], rng.normal(size=3))
         for X, out in ((P, on), (P + 1e-3 * n / np.linalg.norm(n), off)):
-            out.append(np.abs(Sight(rig, X, S, 0.0, rng).jacobian(TASKS[Task.TWO_DOF])[1]).max())
+            out.append(
+                np.abs(Sight.measured(rig, X, S, 0.0, rng).jacobian(TASKS[Task.TWO_DOF])[1]).max()
+            )
     ratio = max(on) / min(off)
     parts = [f"|e| on L / |e| 1 mm off L <= {ratio:.1e}"]
     claims = [Claim.below("zero-on-line", ratio, 1e-9)]
     for task, tasks in TASKS.items():
-        loop = build(_resolve(task=task, **ERRORS_SET)).run()
-        dist = max(loop.rows[-1][f"P{t.point + 1}_to_line_mm"] for t in tasks)
+        loop = build(_resolve(task=task, **ERRORS_SET))
+        trace = loop.run()
+        dist = max(trace.columns[f"P{t.point + 1}_to_line_mm"][-1] for t in tasks)
         key = task.value.lower()
         claims += [
             Claim.holds(f"{key}-converged", loop.converged),
@@ -99,7 +102,7 @@ def _ranks(tilt_deg: float) -> tuple[list[int], list[float]]:
     P, S = _goal_points(rig, tilt_deg)
     ranks, ratios = [], []
     for tasks in TASKS.values():
-        J, _ = Sight(rig, P, S, 0.0, np.random.default_rng()).jacobian(tasks)
+        J, _ = Sight.measured(rig, P, S).jacobian(tasks)
         s = np.linalg.svd(J, compute_uv=False)
         ranks.append(int(np.sum(s > RANK_TOL * s[0])))
         ratios.append(float(s[-1] / s[0]))
@@ -116,7 +119,7 @@ def check_singular_rank() -> CheckResult:
     tilts = (20.0, 10.0, 5.0, 2.0, 1.0, 0.5)
     ratios = [_ranks(a)[1][0] for a in tilts]
     P, S = _goal_points(rig, 0.0)
-    J, _ = Sight(rig, P, S, 0.0, np.random.default_rng()).jacobian(TASKS[Task.TWO_DOF])
+    J, _ = Sight.measured(rig, P, S).jacobian(TASKS[Task.TWO_DOF])
     C1, C2 = rig[0].centre_world, rig[1].centre_world
     d = (S[0] - S[1]) / np.linalg.norm(S[0] - S[1])
     n = np.cross(C2 - C1, S[0] - C1)
@@ -139,11 +142,12 @@ def check_singular_rank() -> CheckResult:
 
 def check_singular_run() -> CheckResult:
     """At the singular configuration the images are satisfied with P1 off L; 2° away, not."""
-    singular = build(_resolve(line_tilt_deg=0.0)).run()
-    near = build(_resolve(line_tilt_deg=2.0)).run()
-    d0, d2 = (r.rows[-1]["P1_to_line_mm"] for r in (singular, near))
+    singular = build(_resolve(line_tilt_deg=0.0))
+    near = build(_resolve(line_tilt_deg=2.0))
+    last = [loop.run().columns for loop in (singular, near)]
+    d0, d2 = (columns["P1_to_line_mm"][-1] for columns in last)
     return CheckResult.of(
-        f"tilt 0°: image {singular.rows[-1]['image_px']:.1e} px, P1 {d0:.1f} mm from L; "
+        f"tilt 0°: image {last[0]['image_px'][-1]:.1e} px, P1 {d0:.1f} mm from L; "
         f"tilt 2°: {d2 * 1e3:.1f} µm",
         Claim.holds("singular-converged", singular.converged),
         Claim.above("singular-P1-off-L-mm", d0, 10.0),

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from app.course.lesson import Equation, Param, Step
+from app.course.runs.stereo import CALIBRATION_PARAMS, MEASUREMENT_PARAMS, calibration_off
 from lessons.s5e2_stereo_line.scene import TASKS, Task
 
-ERRORS = "calibration errors (both cameras)"
 PARAMS = (
     Param.choice("task", Task.TWO_DOF, help="the point-to-line tasks stacked in (58): 2-DOF, P1 "
                  "to L; 4-DOF, P1 and P2 to L; 6-DOF, P3 to M as well"),
@@ -14,22 +14,8 @@ PARAMS = (
     Param.float("line_tilt_deg", 35.0, low=0.0, high=60.0, step=0.5, unit="deg",
                 help="the angle of L out of the plane through both optical centres and the "
                 "pivot; 0: the singular configuration", live=False, group="the line"),
-    Param.float("focal_error_pct", 0.0, low=-20.0, high=20.0, step=1.0, unit="%",
-                help="the believed focal lengths are this much longer", group=ERRORS),
-    Param.float("principal_point_error_px", 0.0, low=-30.0, high=30.0, step=1.0, unit="px",
-                help="the believed principal points are shifted this much along both image "
-                "axes", group=ERRORS),
-    Param.float("camera_rotation_error_deg", 0.0, low=0.0, high=5.0, step=0.1, unit="deg",
-                help="the believed camera poses are turned this much (about a fixed axis of "
-                "each camera)", group=ERRORS),
-    Param.float("camera_position_error_mm", 0.0, low=0.0, high=50.0, step=1.0, unit="mm",
-                help="the believed camera centres are off this much (along the same axis)",
-                group=ERRORS),
-    Param.float("noise_px", 0.0, low=0.0, high=2.0, step=0.05, unit="px",
-                help="std of the Gaussian noise on every measured pixel coordinate",
-                group="measurement"),
-    Param.int("seed", 0, low=0, high=2**31 - 1, step=1, help="seed of the pixel noise",
-              live=False, group="measurement"),
+    *CALIBRATION_PARAMS,
+    *MEASUREMENT_PARAMS,
 )  # fmt: skip
 
 EQUATIONS = (
@@ -47,17 +33,11 @@ EQUATIONS = (
 )  # fmt: skip
 
 
-def _done(loop, task: Task) -> bool:
+def _done(loop, p, task: Task) -> bool:
     """Converged on ``task`` itself (the last sample was taken with its rows)."""
-    last = loop.rows[-1] if loop.rows else {}
-    return (loop.params["task"] == task and loop.converged
-            and last.get("rows") == 2 * len(TASKS[task]))  # fmt: skip
-
-
-def _calibration_off(p) -> bool:
-    return any(abs(p[k]) > 1e-9 for k in ("focal_error_pct", "principal_point_error_px",
-                                          "camera_rotation_error_deg",
-                                          "camera_position_error_mm"))  # fmt: skip
+    rows = loop.recorder.rows["rows"]
+    return (p["task"] == task and loop.converged
+            and bool(rows) and rows[-1] == 2 * len(TASKS[task]))  # fmt: skip
 
 
 STEPS = (
@@ -70,7 +50,7 @@ STEPS = (
         "each camera sees.",
         "Press Play (task = 2-DOF): both magenta segments shrink to nothing, and the 3D distance "
         "of P1 from L falls below 0.01 mm.",
-        lambda loop, p: _done(loop, Task.TWO_DOF),
+        lambda loop, p: _done(loop, p, Task.TWO_DOF),
     ),
     Step(
         "Two planes make a line",
@@ -83,21 +63,21 @@ STEPS = (
         "about the noise's size over the sine of that angle.",
         "Open the calibration errors folder, set e.g. a 10 % focal error and a 3° camera "
         "rotation, then Reset and Play: P1 still ends on L to a few µm.",
-        lambda loop, p: _calibration_off(p) and loop.converged,
+        lambda loop, p: calibration_off(p) and loop.converged,
     ),
     Step(
         "Four degrees of freedom",
         "Stack a second task, P2 (teal) to the same L: four rows in (58), and J (59) has rank "
         "4. The rod lies along the line; sliding along it and turning about it stay free.",
         "Set task = 4-DOF and play: both tool points reach L.",
-        lambda loop, p: _done(loop, Task.FOUR_DOF),
+        lambda loop, p: _done(loop, p, Task.FOUR_DOF),
     ),
     Step(
         "A rigid positioning",
         "A third task, P3 (the crossbar, orange) to a second line M through S3 and S4 (violet), "
         "fixes the slide and the turn: six rows, rank 6, one pose.",
         "Set task = 6-DOF and play: the tool comes to rest with all three points on their lines.",
-        lambda loop, p: _done(loop, Task.SIX_DOF),
+        lambda loop, p: _done(loop, p, Task.SIX_DOF),
     ),
     Step(
         "The singular configuration",
@@ -109,6 +89,6 @@ STEPS = (
         "observed.",
         "Set line_tilt_deg = 0 (the line folder) and play task 2-DOF: the image errors go to "
         "zero, yet P1 stops centimetres from L.",
-        lambda loop, p: p["line_tilt_deg"] == 0.0 and _done(loop, Task.TWO_DOF),
+        lambda loop, p: p["line_tilt_deg"] == 0.0 and _done(loop, p, Task.TWO_DOF),
     ),
 )

@@ -13,6 +13,7 @@ import numpy as np
 from app.control import stereo as sv
 from app.core import geometry as geo
 from app.course.lesson import Choice
+from app.course.runs.stereo import believed_rig
 from app.robot.devices import PandaArm
 from app.world.stereo_rig import StereoRig
 
@@ -49,19 +50,10 @@ TASKS = {
 
 
 def make_rig(params=None) -> StereoRig:
-    """The level verging rig, believed with the parameters' calibration errors (both cameras)."""
+    """The level verging rig; with ``params``, as believed with their calibration errors
+    (both cameras, :func:`app.course.runs.stereo.believed_rig`)."""
     rig = StereoRig.verging(RIG_CENTRE, RIG_LOOKS_AT, BASELINE_M)
-    if params is None:
-        return rig
-    errors = dict(
-        focal_error=params["focal_error_pct"] / 100.0,
-        principal_point_error_px=params["principal_point_error_px"],
-        position_error_mm=params["camera_position_error_mm"],
-        rotation_error_deg=params["camera_rotation_error_deg"],
-    )
-    for i in range(2):
-        rig = rig.replace_camera(i, rig[i].with_errors(**errors))
-    return rig
+    return rig if params is None else believed_rig(rig, params)
 
 
 def tool_points_ee(arm: PandaArm) -> np.ndarray:

@@ -8,12 +8,13 @@ import numpy as np
 
 from app.control import stereo as sv
 from app.course.lesson import ParamError
-from app.course.scene_loop import SceneLoop
 from app.course.view import SCREW_COLUMNS, Frame, Plot, PointSet, Polyline, View, markdown_matrix
 from app.course.views.stereo import rig_views
 from app.course.views.stereo_images import line_task_image
 from app.imaging import palette
 from app.robot.devices import PandaArm
+from app.sim.pipeline import LoopSettings
+from app.sim.stages.stereo import StereoCell
 from app.sim.stereo_line_loop import Sight, StereoLineServo, to_line_m
 from lessons.s5e2_stereo_line.scene import (
     PERIOD_S,
@@ -28,44 +29,40 @@ from lessons.s5e2_stereo_line.scene import (
     tool_points_ee,
 )
 
+RUN_STEPS = 500  # what a headless run (`vservo run`) takes at most
+MAX_STEPS = 100_000  # the browser's run goes on until it stops
+
 
 # --- the loop ----------------------------------------------------------------------------------
-def _advance(loop: SceneLoop, dt: float) -> None:
-    p = loop.params
-    row, stop = loop.state["servo"].step(dt, TASKS[p["task"]], p["gain"], p["noise_px"])
-    if row is not None:
-        loop.record(**row)
-    if stop is not None:
-        loop.stop(stop)
-
-
-def build(params) -> SceneLoop:
-    rig = make_rig(params)
+def build(params) -> StereoLineServo:
+    rig = make_rig()  # the truth: it makes the images
     arm = PandaArm()
     P_ee = tool_points_ee(arm)
     S = stationing_points(rig, params["line_tilt_deg"], P_ee)
     for cam in rig.cameras:
         if not np.all(np.isfinite(cam.measure(S))):
             raise ParamError(f"a stationing point is outside {cam.name}'s image")
-    loop = SceneLoop(params, _draw, _advance, period=PERIOD_S, run_steps=500)
-    servo = StereoLineServo(rig, arm, P_ee, S, np.random.default_rng(params["seed"]),
-                            TOLERANCE_PX, TRAIL)  # fmt: skip
-    loop.state.update(servo=servo, draw_rng=np.random.default_rng())
-    return loop
+    settings = LoopSettings(period=PERIOD_S, noise_px=params["noise_px"], max_steps=MAX_STEPS)
+    return StereoLineServo(StereoCell(arm, rig, P_ee, S), make_rig(params),
+                           TASKS[params["task"]], params["gain"], TOLERANCE_PX, settings,
+                           RUN_STEPS, params["seed"], {"params": dict(params)},
+                           LineView())  # fmt: skip
 
 
-def configure(loop: SceneLoop, params) -> None:
-    task_changed = params.get("task", loop.params["task"]) != loop.params["task"]
-    loop.params.update(params)
-    loop.state["servo"].rig = make_rig(loop.params)
+def configure(loop: StereoLineServo, params) -> None:
+    tasks = TASKS[params["task"]]
+    task_changed = tasks != loop.tasks
+    loop.tasks, loop.law.gain = tasks, params["gain"]
+    loop.settings.noise_px = params["noise_px"]
+    loop.believed = make_rig(params)
+    loop.meta["params"] = dict(params)
     if task_changed and loop.converged:
         loop.stop_reason = None  # converged on the old task: Play goes on with the new one
 
 
 # --- the view ----------------------------------------------------------------------------------
-def _readout(loop: SceneLoop, sight: Sight, P: np.ndarray) -> str:
-    servo = loop.state["servo"]
-    rig, S, tasks = servo.rig, servo.S, TASKS[loop.params["task"]]
+def _readout(loop: StereoLineServo, sight: Sight, P: np.ndarray) -> str:
+    rig, S, tasks = loop.rig, loop.S, loop.tasks
     J, e = sight.jacobian(tasks)
     lam3 = np.tile([f**3 for f in sight.focals], len(tasks))  # per row of (58)
     s = np.linalg.svd(J, compute_uv=False)
@@ -99,16 +96,26 @@ def _readout(loop: SceneLoop, sight: Sight, P: np.ndarray) -> str:
             f"/ σ_max = {s[-1] / s[0]:.1e} here; at rounding level with exact calibration, "
             "larger when the believed cameras' planes do not quite coincide)."
         )
-    if servo.limited is not None:
+    if loop.limited is not None:
         text += "\n\nThe arm reached a joint or velocity limit on the way."
     return text
 
 
-def _draw(loop: SceneLoop) -> View:
-    servo, p = loop.state["servo"], loop.params
-    rig, S, tasks = servo.rig, servo.S, TASKS[p["task"]]
-    P = servo.tool_world()
-    sight = Sight(rig, P, S, p["noise_px"], loop.state["draw_rng"])
+class LineView:
+    """What the browser shows of a run (``LineView()(loop)``): the images measure the tool
+    now, with the run's pixel noise drawn from the view's own generator."""
+
+    def __init__(self):
+        self.rng = np.random.default_rng()
+
+    def __call__(self, loop: StereoLineServo) -> View:
+        return _draw(loop, self.rng)
+
+
+def _draw(loop: StereoLineServo, rng: np.random.Generator) -> View:
+    rig, S, tasks = loop.rig, loop.S, loop.tasks
+    P = loop.tool_world()
+    sight = Sight.measured(loop.believed, P, S, loop.settings.noise_px, rng)
     six = len(tasks) == 3
     d = (S[0] - S[1]) / np.linalg.norm(S[0] - S[1])
     A, B = PIVOT - 0.45 * d, PIVOT + 0.35 * d
@@ -127,11 +134,11 @@ def _draw(loop: SceneLoop) -> View:
         m = (S[3] - S[2]) / np.linalg.norm(S[3] - S[2])
         M_ends = np.array([S[2] - 0.1 * m, S[3] + 0.08 * m])
         lines.append(Polyline("line M", M_ends, palette.SECOND_LINE, 0.004))
-    trail = np.array(servo.trail).reshape(-1, 3)
+    trail = loop.trail(TRAIL)
     if len(trail) > 1:
         lines.append(Polyline("trail of P1", trail, palette.TOOL_TRAIL, 0.002))
     if sight.seen:
-        images = [line_task_image(rig, sight, i, tasks, servo.trail_px[i]) for i in range(2)]
+        images = [line_task_image(rig, sight, i, tasks, rig[i].measure(trail)) for i in range(2)]
         readout = _readout(loop, sight, P)
     else:
         images = [None, None]
@@ -141,8 +148,9 @@ def _draw(loop: SceneLoop) -> View:
         for i in range(2)
     ]
     frusta, panels = rig_views(rig, images, captions)
-    t = np.array([r["t"] for r in loop.rows])
-    pos = lambda key: np.array([max(r[key], 1e-9) for r in loop.rows])  # noqa: E731
+    rows = loop.recorder.rows
+    t = np.array(rows["t"])
+    pos = lambda key: np.array([max(v, 1e-9) for v in rows[key]])  # noqa: E731
     constrained = sorted({task.point for task in tasks})
     plots = [
         Plot("image distance to the line [px] (log)", t, (("max over rows", pos("image_px")),),
@@ -152,14 +160,12 @@ def _draw(loop: SceneLoop) -> View:
                    for i in constrained), log_y=True),
         Plot("σ_min / σ_max of J (log)", t, (("J", pos("sigma_ratio")),), log_y=True),
     ]  # fmt: skip
-    last = loop.rows[-1] if loop.rows else None
-    worst = max((last[f"P{i + 1}_to_line_mm"] for i in constrained), default=0.0) if last else 0
     names = ", ".join(f"P{i + 1}" for i in constrained)
-    metric = (
-        f"image {last['image_px']:.3f} px · 3D {worst:.3f} mm (worst of {names})"
-        if last
-        else "press Play"
-    )
+    if len(loop.recorder):
+        worst = max(rows[f"P{i + 1}_to_line_mm"][-1] for i in constrained)
+        metric = f"image {rows['image_px'][-1]:.3f} px · 3D {worst:.3f} mm (worst of {names})"
+    else:
+        metric = "press Play"
     return View(
         frames=[Frame("base", np.eye(4), 0.15, "0")],
         cameras=frusta,
@@ -167,7 +173,7 @@ def _draw(loop: SceneLoop) -> View:
         + [PointSet("S1, S2", S[:2], palette.TOOL_GOAL, 0.016)]
         + ([PointSet("S3, S4", S[2:], palette.SECOND_LINE, 0.016)] if six else []),
         lines=lines,
-        arm_q=servo.arm.q.copy(),
+        arm_q=loop.arm.q.copy(),
         images=panels,
         plots=plots,
         readout=readout,

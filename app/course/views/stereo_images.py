@@ -38,21 +38,22 @@ def _trail(img: np.ndarray, px: np.ndarray) -> None:
 
 
 def point_goal_image(
-    rig: StereoRig, i: int, f_now: np.ndarray, f_goal: np.ndarray, trail_world: np.ndarray
+    rig: StereoRig, i: int, px_now: np.ndarray, px_goal: np.ndarray, trail_world: np.ndarray
 ) -> np.ndarray:
     """Camera i's picture of a point servoed to a point (V-E-1): the goal (a red ring), the
     point (a green dot), its trail (``trail_world`` (N,3) [m]), and in camera 2 the epipolar
-    line of camera 1's measurement (blue). ``f_now``, ``f_goal``: ``[u1, v1, u2, v2]`` [m]."""
+    line of camera 1's measurement (blue). ``px_now``, ``px_goal``: per camera, the measured
+    pixels (1,2) of the point now and of the goal (the image the law servoes to): drawn where
+    they were measured, whatever the cameras are believed to be."""
     cam = rig[i]
     img = _blank(rig, i)
-    if i == 1 and np.all(np.isfinite(f_now[:2])):
-        q1 = rig[0].intrinsics.image_to_px(f_now[:2])
+    q1 = np.asarray(px_now[0], dtype=float).reshape(2)
+    if i == 1 and np.all(np.isfinite(q1)):
         draw_image_line(img, rig.fundamental() @ np.append(q1, 1.0), palette.EPIPOLAR_LINE)
     if len(trail_world) > 1:
         _trail(img, cam.measure(trail_world))
-    q = slice(2 * i, 2 * i + 2)
-    draw_marks(img, cam.intrinsics.image_to_px(f_goal[q])[None], palette.TOOL_GOAL, "ring", 8.0)
-    draw_marks(img, cam.intrinsics.image_to_px(f_now[q])[None], palette.TOOL_POINTS[0], "dot", 5.0)
+    draw_marks(img, np.reshape(px_goal[i], (1, 2)), palette.TOOL_GOAL, "ring", 8.0)
+    draw_marks(img, np.reshape(px_now[i], (1, 2)), palette.TOOL_POINTS[0], "dot", 5.0)
     return img
 
 
