@@ -21,7 +21,7 @@ test: $(BIN)/.installed
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports --no-cache
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile  # two workers: the browser test beside the rest
 
 bench: $(BIN)/.installed
 	$(BIN)/vservo bench

@@ -507,11 +507,6 @@ class StereoServo(Pipeline):
         self.estimate.rig = rig
 
     @property
-    def meta(self) -> dict:
-        """The record's metadata (the lesson and its parameter values)."""
-        return self.recorder.meta
-
-    @property
     def limited(self):
         """The last report of a joint position or velocity limit met (None if none was)."""
         return self.act.limited
