@@ -87,6 +87,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # `vservo check | head -1`: the reader has gone, stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes at exit
+        return 0
     raise AssertionError(command)
 
 
@@ -173,13 +177,18 @@ def _check_out(out: str | None) -> Path | None:
 
 
 def _param_table(lesson) -> str:
-    lines = []
-    for p in lesson.params:
-        effect = "live" if p.live else "resets"
-        lines.append(
-            f"  {p.name:<26} {str(p.default):<26} {p.describe_range():<30} {effect:<6} {p.help}"
-        )
-    return "\n".join(lines)
+    """One row per parameter, the columns as wide as their longest cell."""
+    rows = [
+        (p.name, str(p.default), p.describe_range(), "live" if p.live else "resets", p.help)
+        for p in lesson.params
+    ]
+    widths = [max(len(row[i]) for row in rows) for i in range(4)]
+    return "\n".join(
+        "  "
+        + "  ".join(cell.ljust(w) for cell, w in zip(row[:4], widths, strict=True))
+        + f"  {row[4]}"
+        for row in rows
+    )
 
 
 def _run(args) -> int:

@@ -125,3 +125,29 @@ def test_a_scene_in_time_reports_why_it_stopped_and_a_static_scene_does_not(caps
     assert json.loads(capsys.readouterr().out)["metrics"]["stop_reason"] == "running"
     assert main(["run", "2a-transforms", "--json"]) == 0
     assert "stop_reason" not in json.loads(capsys.readouterr().out)["metrics"]
+
+
+@pytest.mark.parametrize("args", [["lessons"], ["run", "2a-transforms", "--json"]])
+def test_a_reader_that_stops_early_is_no_error(args) -> None:
+    """``vservo lessons | head -c 20``: the pipe closes; no BrokenPipeError traceback."""
+    cmd = [sys.executable, "-m", "app", *args]
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
+        assert proc.stdout.read(20)
+        proc.stdout.close()  # what head does after its bytes
+        err = proc.stderr.read().decode()
+        assert proc.wait(timeout=120) == 0 and "Traceback" not in err, err
+
+
+def test_help_params_aligns_its_columns_and_prints_whole_numbers(capsys) -> None:
+    assert main(["run", "5d-resolved-rate", "--help-params"]) == 0
+    rows = capsys.readouterr().out.splitlines()[1:]
+    seed = next(row for row in rows if row.split()[0] == "seed")
+    assert "0 to 2147483647" in seed
+    starts = {row.index(" live ") if " live " in row else row.index(" resets ") for row in rows}
+    assert len(starts) == 1, "the effect column starts at one place in every row"
+
+
+def test_a_headless_scene_in_time_ends_done_not_running(capsys) -> None:
+    assert main(["run", "5c-inverse-and-null-space", "--json"]) == 0
+    metrics = json.loads(capsys.readouterr().out)["metrics"]
+    assert metrics["stop_reason"].startswith("done: the headless run's 100 samples")

@@ -186,6 +186,8 @@ class Param:
         if self.kind == "pose":
             return "'x,y,z,rx,ry,rz' (m, deg)"
         unit = f" {self.unit}" if self.unit else ""
+        if self.kind == "int":
+            return f"{int(self.low)} to {int(self.high)}{unit}"
         return f"{self.low:g} to {self.high:g}{unit}"
 
     def parse(self, text: str) -> Any:

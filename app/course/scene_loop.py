@@ -82,10 +82,13 @@ class SceneLoop(RunState):
         return not self.stopped
 
     def run(self) -> SceneLoop:
-        """Headless: take ``run_steps`` steps (fewer if the run stops); the loop itself."""
+        """Headless: take ``run_steps`` steps (fewer if the run stops); the loop itself. A
+        scene in time that ran them all ends "done" (in the browser it would go on)."""
         for _ in range(self.run_steps):
             if not self.step():
                 break
+        if self.animated and not self.stopped:
+            self.stop(f"done: the headless run's {self.k} samples ({self.t:g} s)")
         return self
 
     def metrics(self) -> dict:
