@@ -283,3 +283,20 @@ def test_latest_is_the_value_handed_over_before_the_worker_applies_it(runner) ->
     assert r.latest("gain") == 3.0, "a change handed over is what the loop will use"
     wait_for(lambda: r.params["gain"] == 3.0, what="the change to be applied")
     assert r.latest("gain") == 3.0
+
+
+def test_a_later_step_ticks_while_the_guide_shows_an_earlier_one() -> None:
+    """A student who reads ahead and does step 3 from step 1 keeps the tick of step 3."""
+    lesson = get_lesson("5d-resolved-rate")
+    runner = LessonRunner(lesson, {"robot": "ideal"})
+    try:
+        runner.set_step(0)
+        runner.set_param("gain", 1.0)  # step 3: double the gain and let it converge
+        runner.set_speed(4.0)
+        runner.play()
+        end = time.monotonic() + 60
+        while not runner.steps_done[2] and time.monotonic() < end:
+            time.sleep(0.05)
+        assert runner.current_step == 0 and runner.steps_done[2]
+    finally:
+        runner.close()

@@ -35,7 +35,7 @@ __all__ = ["SPEEDS", "Control", "LessonRunner", "SetSpeed", "ShowStep", "Snapsho
 log = logging.getLogger(__name__)
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # multiples of real time offered to the student
-STEP_CHECK_PERIOD = 0.25  # [s] how often the current guided step's condition is evaluated
+STEP_CHECK_PERIOD = 0.25  # [s] how often the guided steps' conditions are evaluated
 MAX_CATCH_UP = 0.25  # [s] after a stall longer than this the schedule restarts from now
 
 
@@ -58,7 +58,7 @@ class SetSpeed:
 
 @dataclass(frozen=True)
 class ShowStep:
-    """The guided step the student is on (its condition is the one evaluated)."""
+    """The guided step the student is on."""
 
     index: int
 
@@ -178,7 +178,7 @@ class LessonRunner:
         self.send(SetSpeed(float(speed)))
 
     def set_step(self, index: int) -> None:
-        """The guided step the student is on (its condition is the one evaluated)."""
+        """The guided step the student is on (every step's condition is evaluated)."""
         self.send(ShowStep(max(0, min(int(index), len(self.lesson.steps) - 1))))
 
     def refresh(self) -> None:
@@ -318,20 +318,28 @@ class LessonRunner:
         self._notice = ""
 
     def _check_step(self) -> bool:
-        i = self.current_step
-        step = self.lesson.steps[i] if self.lesson.steps else None
-        if step is None or step.done is None or self.steps_done[i]:
-            return False
-        try:
-            met = bool(step.done(self.loop, self.params))
-        except Exception as err:  # a broken condition is the lesson's bug: say so, once
-            log.exception("the condition of step %d of %s raised", i + 1, self.lesson.id)
-            notice = f"step {i + 1}'s condition could not be checked: {type(err).__name__}: {err}"
-            changed = notice != self._notice
-            self._notice = notice
-            return changed
-        self.steps_done[i] = met
-        return met
+        """Evaluate the condition of every guided step not yet done, whichever the guide
+        shows (a student who reads ahead and does a later step gets its tick); True if a
+        step ticked or a notice changed."""
+        changed = False
+        reported = False  # the first condition that raises is the one the notice names
+        for i, step in enumerate(self.lesson.steps):
+            if step.done is None or self.steps_done[i]:
+                continue
+            try:
+                met = bool(step.done(self.loop, self.params))
+            except Exception as err:  # a broken condition is the lesson's bug: say so, once
+                if not reported:
+                    log.exception("the condition of step %d of %s raised", i + 1, self.lesson.id)
+                    notice = f"step {i + 1}'s condition could not be checked: "
+                    notice += f"{type(err).__name__}: {err}"
+                    changed |= notice != self._notice
+                    self._notice = notice
+                    reported = True
+                continue
+            self.steps_done[i] = met
+            changed |= met
+        return changed
 
     def _publish(self) -> None:
         if self.sink is None:
