@@ -68,6 +68,7 @@ STEPS = (
         "samples), but the dots no longer travel straight lines: with z too large the "
         "translation columns are too small, and the law turns the camera more than it should.",
         lambda loop, p: p["depth"] == DepthIn.FIXED and loop.converged,
+        setup={},
     ),
     Step(
         "The law (55) and the pseudo-inverse",
@@ -76,6 +77,7 @@ STEPS = (
         "u = K J+ e. Camera velocity is gain times a unit-free image error.",
         "Double the gain to 1.0 and compare the convergence time with the plot.",
         lambda loop, p: p["gain"] >= 1.0 and loop.converged,
+        setup={},
     ),
     Step(
         "Straight lines in the image",
@@ -89,6 +91,7 @@ STEPS = (
             and loop.converged
             and loop.trace().metrics().get("image_straightness", 0.0) > 0.99
         ),
+        setup={},
     ),
     Step(
         "Calibration errors do not matter at the goal",
@@ -107,6 +110,7 @@ STEPS = (
             )
             and loop.converged
         ),
+        setup={},
     ),
     Step(
         "Three Jacobians",
@@ -115,18 +119,22 @@ STEPS = (
         "different paths.",
         "Try jacobian = desired, then mean, and compare the trails.",
         lambda loop, p: p["jacobian"] != JacobianAt.CURRENT and loop.converged,
+        setup={},
     ),
     Step(
         "A half turn about the optical axis",
         "Rotate the start by 180 degrees about the optical axis. Each dot's straight path to "
         "its ring passes through the image centre: with the current Jacobian the camera does "
         "not turn, it **retreats** along its axis, and the target shrinks toward a point.",
-        "Set robot = ideal, start = 0,0,0.75,0,0,180 and play; then try jacobian = mean.",
+        "Set robot = ideal, start = 0,0,0.75,0,0,180 and play; then set start = "
+        "0,0,0.75,0,0,170 and try jacobian = mean: it turns in place. (At exactly 180 deg the "
+        "mean of the two Jacobians is singular, and the run says so at once.)",
         lambda loop, p: (
             p["jacobian"] == JacobianAt.CURRENT
             and loop.recorder.latest("depth").size > 0
             and float(loop.recorder.latest("depth").max()) > 2.0 * geo.parse_pose(p["start"])[2, 3]
         ),
+        setup={},
     ),
     Step(
         "Delay and gain",
@@ -136,6 +144,7 @@ STEPS = (
         "Set delay_frames = 3 and raise the gain to 6: the error overshoots. With "
         "delay_frames = 5 and gain 9 the loop is unstable.",
         lambda loop, p: p["delay_frames"] >= 2 and _error_rose(loop),
+        setup={},
     ),
 )
 

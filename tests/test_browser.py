@@ -101,7 +101,7 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
 
     # Reset: a new run from the start.
     page.get_by_role("button", name="Pause").click()
-    page.get_by_role("button", name="Reset").click()
+    page.get_by_role("button", name="Reset", exact=True).click()
     poll(lambda: runner.revision == 2 and runner.loop.k == 0, "the reset", page=page)
     expect(page.get_by_text("sample 0 ·", exact=False)).to_be_visible()
 

@@ -277,3 +277,28 @@ def test_view_items_that_come_and_go_are_added_and_removed() -> None:
     finally:
         tab.close()
         course.stop()
+
+
+def test_set_up_this_step_and_reset_parameters_in_a_tab(course) -> None:
+    """The guide's button applies the step's set-up and the inputs show it; Reset parameters
+    puts the defaults back in the loop and in the inputs."""
+    tab = FakeTab(course.port)
+    try:
+        wait_for(lambda: course.sessions, what="a session")
+        (session,) = course.sessions.values()
+        wait_for(lambda: session.views_shown > 0, what="the first view")
+        runner = session.runner
+        tab.type_into(session._inputs["gain"], 3.0)
+        wait_for(lambda: runner.params["gain"] == 3.0, what="the typed gain")
+        step = next(i for i, s in enumerate(LESSON.steps) if s.setup is not None)
+        session.guide.index = step  # the student has gone to that step
+        session.guide._set_up_clicked(None)
+        wait_for(lambda: runner.params["gain"] == 0.5, what="the set-up")
+        wait_for(lambda: session._inputs["gain"].value == 0.5, what="the input to show it")
+        tab.type_into(session._inputs["noise_px"], 1.0)
+        wait_for(lambda: runner.params["noise_px"] == 1.0, what="the typed noise")
+        session._reset_params()
+        wait_for(lambda: runner.params == LESSON.defaults(), what="the defaults")
+        wait_for(lambda: session._inputs["noise_px"].value == 0.0, what="the input to show it")
+    finally:
+        tab.close()

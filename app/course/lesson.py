@@ -289,12 +289,25 @@ class Step:
     """A guided step: markdown text, something to try, and when it counts as done.
 
     ``done(loop, params)`` is evaluated on the running loop; None means "read and go on".
+    ``setup``: the parameter values the step's text assumes, on top of the lesson's defaults
+    (None: whatever the student has set; ``{}``: the defaults). The guide offers to apply
+    them ("Set up this step": the values, then a new run) and says when the settings in force
+    differ from them.
     """
 
     title: str
     text: str
     try_this: str = ""
     done: Callable[[Any, Mapping[str, Any]], bool] | None = None
+    setup: Mapping[str, Any] | None = None
+
+    def differences(self, lesson: Lesson, params: Mapping[str, Any]) -> dict[str, Any]:
+        """The parameters whose values in ``params`` are not this step's set-up, with the
+        set-up's value (empty without a set-up)."""
+        if self.setup is None:
+            return {}
+        wanted = lesson.resolve(self.setup)
+        return {name: value for name, value in wanted.items() if params.get(name) != value}
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,15 @@ from typing import Any
 from app.course.lesson import Lesson, ParamError
 from app.course.view import View
 
-__all__ = ["SPEEDS", "Control", "LessonRunner", "SetSpeed", "ShowStep", "Snapshot"]
+__all__ = [
+    "SPEEDS",
+    "Control",
+    "LessonRunner",
+    "SetParams",
+    "SetSpeed",
+    "ShowStep",
+    "Snapshot",
+]
 
 log = logging.getLogger(__name__)
 
@@ -63,7 +71,15 @@ class ShowStep:
     index: int
 
 
-Command = Control | SetSpeed | ShowStep
+@dataclass(frozen=True)
+class SetParams:
+    """Every parameter at the lesson's default but ``values``, then a new run: "Reset
+    parameters" (no values) and "Set up this step" (the step's set-up)."""
+
+    values: dict[str, Any]
+
+
+Command = Control | SetSpeed | ShowStep | SetParams
 
 
 @dataclass
@@ -84,6 +100,8 @@ class Snapshot:
     steps_done: tuple[bool, ...]
     notice: str = ""  # a message for the student (e.g. why a change was refused)
     reverted: dict[str, Any] = field(default_factory=dict)  # params put back to these values
+    params: dict[str, Any] = field(default_factory=dict)  # the values the loop uses
+    inputs: dict[str, Any] = field(default_factory=dict)  # values the runner set: show them
 
     @property
     def converged(self) -> bool:
@@ -135,6 +153,7 @@ class LessonRunner:
         self._closed = False
         self._notice = ""
         self._reverted: dict[str, Any] = {}
+        self._inputs: dict[str, Any] = {}  # values set by SetParams, for the inputs to show
         self._new_run()
         self._thread = threading.Thread(
             target=self._work, name=f"vservo-runner-{lesson.id}", daemon=True
@@ -171,6 +190,15 @@ class LessonRunner:
     def reset(self) -> None:
         """A new run from the start with the current parameters (keeps play/pause)."""
         self.send(Control.RESET)
+
+    def reset_params(self) -> None:
+        """Every parameter back to the lesson's default, and a new run."""
+        self.send(SetParams({}))
+
+    def set_up_step(self, index: int) -> None:
+        """Step ``index``'s set-up (its values on top of the defaults), and a new run."""
+        step = self.lesson.steps[index]
+        self.send(SetParams(dict(step.setup or {})))
 
     def set_speed(self, speed: float) -> None:
         if not SPEEDS[0] <= float(speed) <= SPEEDS[-1]:
@@ -263,6 +291,16 @@ class LessonRunner:
                 self.speed = command.speed
             elif isinstance(command, ShowStep):
                 self.current_step = command.index
+            elif isinstance(command, SetParams):
+                pending.clear()  # the set-up wins over values handed over before it
+                try:
+                    values = self.lesson.resolve(command.values)
+                except ParamError as err:
+                    self._notice = f"not applied: {err}"
+                    continue
+                self._inputs.update(values)
+                self.params = values
+                controls.append(Control.RESET)
             else:
                 controls.append(command)
         ticks = 0
@@ -347,6 +385,7 @@ class LessonRunner:
         try:
             snapshot = self.snapshot()
             self._reverted = {}
+            self._inputs = {}
             self.sink(snapshot)
         except Exception:  # a view that fails must not stop the loop
             log.exception("publishing a snapshot of %s failed", self.lesson.id)
@@ -370,4 +409,6 @@ class LessonRunner:
             steps_done=tuple(self.steps_done),
             notice=self._notice,
             reverted=dict(self._reverted),
+            params=dict(self.params),
+            inputs=dict(self._inputs),
         )

@@ -146,8 +146,13 @@ class Session:
             speed.on_update(lambda event: self._set_speed(event.target.value))
         tabs = self._tabs = add(gui.add_tab_group())
         with tabs.add_tab("Guide"):
-            self.guide = GuidePanel(gui, lesson, self._step_changed)
+            self.guide = GuidePanel(gui, lesson, self._step_changed, self._set_up_step)
         with tabs.add_tab("Parameters"):
+            reset = gui.add_button(
+                "Reset parameters", hint="every parameter back to the lesson's default, and a "
+                "new run"
+            )  # fmt: skip
+            reset.on_click(lambda _event: self._reset_params())
             self._add_inputs(gui, lesson)
         self.plots = LivePlots(gui, tabs.add_tab("Plots")) if first.plots else None
         with tabs.add_tab("Equations"):
@@ -283,6 +288,16 @@ class Session:
         if self.runner is not None:
             self.runner.set_step(index)
 
+    def _set_up_step(self, index: int) -> None:
+        if self.runner is not None:
+            self._cancel_settling()  # a half-typed value must not land after the set-up
+            self.runner.set_up_step(index)
+
+    def _reset_params(self) -> None:
+        if self.runner is not None:
+            self._cancel_settling()
+            self.runner.reset_params()
+
     def _download(self, event) -> None:
         runner = self.runner
         if runner is None or event.client is None:
@@ -336,7 +351,14 @@ class Session:
         ):
             self.plots.update(view.plots)
             self._next_plot = now + PLOT_PERIOD
-        self.guide.show(snap.steps_done)
+        self.guide.show(snap.steps_done, snap.params)
+        for name, value in snap.inputs.items():  # set by the runner (a set-up, defaults)
+            handle = self._inputs.get(name)
+            shown = to_widget_value(self.lesson.param(name), value)
+            if handle is not None and handle.value != shown:
+                with self._typing, self._quietly():
+                    handle.value = shown
+                    self._say(name, "", status=False)
         for name, value in snap.reverted.items():  # refused by the loop itself (its notice)
             with self._typing, self._quietly():
                 self._inputs[name].value = to_widget_value(self.lesson.param(name), value)

@@ -121,6 +121,7 @@ STEPS = (
         "Set rz = 45 and compare the two line rows: Hough is off by a few tenths of a pixel, "
         "the moments by hundredths.",
         lambda loop, p: abs(p["rz"] - 45.0) <= 5.0,
+        setup={},
     ),
     Step(
         "Anti-aliasing sets the tolerance",
@@ -131,6 +132,7 @@ STEPS = (
         "Set supersample = 1 (no anti-aliasing): the differences grow several times, and so "
         "does the tolerance (0.71 px).",
         lambda loop, p: p["supersample"] == 1,
+        setup={},
     ),
     Step(
         "Noise",
@@ -138,6 +140,7 @@ STEPS = (
         "pixel, and the tolerance, made for a clean image, no longer covers it.",
         "Set noise = 8 grey levels and watch the differences and the metric.",
         lambda loop, p: p["noise"] >= 5.0,
+        setup={},
     ),
     Step(
         "The feature vector f and the map F (19)",
@@ -149,5 +152,6 @@ STEPS = (
         "Set motion = sweep and press Play: the target rocks, f changes at every image, and "
         "the plots show measured − projected staying inside the tolerance.",
         lambda loop, p: p["motion"] == Motion.SWEEP and loop.k >= 20,
+        setup={},
     ),
 )

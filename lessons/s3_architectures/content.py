@@ -179,6 +179,7 @@ STEPS = (
             and p["joint_damping"] <= 0.4
             and _stepped_overshoot(loop) > 0.2
         ),
+        setup={},
     ),
     Step(
         "Dynamic look-and-move (Fig. 4)",
@@ -190,6 +191,7 @@ STEPS = (
         lambda loop, p: (
             p["task"] == Task.IBVS and p["structure"] == Structure.LOOK_AND_MOVE and loop.converged
         ),
+        setup={},
     ),
     Step(
         "Direct visual servo (Fig. 6)",
@@ -200,6 +202,7 @@ STEPS = (
         "the dots leave the image within a third of a second.",
         "Set structure = direct and play. Watch the torques in the Plots tab.",
         lambda loop, p: p["structure"] == Structure.DIRECT and loop.stopped and not loop.converged,
+        setup={},
     ),
     Step(
         "How fast must the camera be?",
@@ -212,6 +215,7 @@ STEPS = (
         lambda loop, p: (
             p["structure"] == Structure.DIRECT and p["camera_rate_hz"] >= 50 and loop.converged
         ),
+        setup={"structure": Structure.DIRECT},
     ),
     Step(
         "Stable but slow",
@@ -226,6 +230,7 @@ STEPS = (
             and p["direct_gain_scale"] <= 0.3
             and loop.converged
         ),
+        setup={},
     ),
     Step(
         "An error in 3D (Fig. 3)",
@@ -235,6 +240,7 @@ STEPS = (
         "kinematics, and S through the camera's believed pose (eq 21).",
         "Set task = point, structure = look-and-move, endpoint = EOL and play.",
         lambda loop, p: p["task"] == Task.POINT and loop.converged,
+        setup={},
     ),
     Step(
         "EOL: an error nobody sees",
@@ -249,6 +255,7 @@ STEPS = (
             and loop.converged
             and _true_error(loop) > 5.0
         ),
+        setup={"task": Task.POINT, "endpoint": Endpoint.EOL},
     ),
     Step(
         "ECL: watch the tool",
@@ -263,5 +270,6 @@ STEPS = (
             and loop.converged
             and _true_error(loop) < p["tolerance_mm"]
         ),
+        setup={"task": Task.POINT, "hand_eye_error_mm": 20.0},
     ),
 )

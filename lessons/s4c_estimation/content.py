@@ -134,6 +134,7 @@ STEPS = (
         lambda loop, p: (
             p["estimator"] == Estimator.PLANE and p["distance_m"] >= 2.5 and _flipped(loop)
         ),
+        setup={},
     ),
     Step(
         "Six or more points: the camera matrix",
@@ -162,6 +163,7 @@ STEPS = (
         "check averages it over seeds and frames at 0.25, 0.5, 1 and 2 px for every estimator.",
         "Set focal_error back to 0 and noise_px = 2; watch the error plot grow.",
         lambda loop, p: p["noise_px"] >= 2.0 and loop.k >= 25,
+        setup={},
     ),
     Step(
         "Smoothing: an extended Kalman filter",

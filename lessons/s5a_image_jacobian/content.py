@@ -148,5 +148,6 @@ STEPS = (
         "Set n_points = 3: the readout's stack line says J is 6 x 6 with rank 6 (the "
         "matrix above stays the first point's 2 x 6).",
         lambda loop, p: p["n_points"] == 3 and measure(loop)["rank"] == 6,
+        setup={},
     ),
 )

@@ -90,5 +90,6 @@ STEPS = (
         "Set line_tilt_deg = 0 (the line folder) and play task 2-DOF: the image errors go to "
         "zero, yet P1 stops centimetres from L.",
         lambda loop, p: p["line_tilt_deg"] == 0.0 and _done(loop, p, Task.TWO_DOF),
+        setup={},
     ),
 )
