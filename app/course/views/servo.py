@@ -24,7 +24,7 @@ from app.imaging.render import Overlay, TargetRenderer
 
 __all__ = ["ServoView"]
 
-TRAIL_SAMPLES = 200  # image-plane trails show this many past samples
+
 CAMERA_COLOR = (255, 140, 40)  # orange, as the current features in the image
 GOAL_COLOR = (60, 190, 60)  # green, as the desired features
 VELOCITY_LABELS = ("Tx [m/s]", "Ty [m/s]", "Tz [m/s]", "Ωx [rad/s]", "Ωy [rad/s]", "Ωz [rad/s]")
@@ -169,7 +169,7 @@ class ServoView:
         else:
             obs = loop.world.observe()
             T_cam_target, features = obs.T_cam_target, obs.projection.px
-        trails = rec.latest("features_px", TRAIL_SAMPLES).reshape(-1, n, 2)
+        trails = rec.latest("features_px").reshape(-1, n, 2)  # the whole run's paths
         message = loop.stop_reason if failed else ""
         overlay = Overlay(features, desired, trails, message)
         return self.renderer.render(T_cam_target, overlay)[:, :, ::-1]
