@@ -36,6 +36,14 @@ def _parser() -> argparse.ArgumentParser:
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     serve.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free)")
     serve.add_argument("--lesson", help="open this lesson first")
+    serve.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="with --lesson: a value every new tab opens that lesson with (repeatable)",
+    )
     serve.add_argument("--no-browser", action="store_true", help="do not open a browser")
 
     sub.add_parser("lessons", help="list the lessons: id, section, title")
@@ -105,15 +113,20 @@ def _serve(args) -> int:
     lesson_id = getattr(args, "lesson", None)
     if not 0 <= port <= 65535:
         raise UsageError(f"--port {port}: expected 0 to 65535 (0 = any free port)")
+    values = None
     if lesson_id:
-        _lesson(lesson_id)  # an unknown id is a usage error, before anything starts
+        lesson = _lesson(lesson_id)  # an unknown id is a usage error, before anything starts
+        if getattr(args, "settings", None):
+            values = _parse_settings(lesson, args.settings)
+    elif getattr(args, "settings", None):
+        raise UsageError("--set needs --lesson: the values are a lesson's parameters")
     from app.ui.server import Course
 
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     try:
-        course = Course(host, port, lesson_id)
+        course = Course(host, port, lesson_id, values=values)
     except OSError as err:
         raise UsageError(f"cannot serve on {host}:{port}: {err}") from None
     print(f"vservo: the course is at {course.url}  (Ctrl-C stops it)", flush=True)

@@ -151,3 +151,10 @@ def test_a_headless_scene_in_time_ends_done_not_running(capsys) -> None:
     assert main(["run", "5c-inverse-and-null-space", "--json"]) == 0
     metrics = json.loads(capsys.readouterr().out)["metrics"]
     assert metrics["stop_reason"].startswith("done: the headless run's 100 samples")
+
+
+def test_serve_set_needs_a_lesson_and_checks_its_values() -> None:
+    alone = vservo("serve", "--no-browser", "--set", "gain=2")
+    assert alone.returncode == 2 and "--set needs --lesson" in alone.stderr
+    bad = vservo("serve", "--no-browser", "--lesson", "5d-resolved-rate", "--set", "gain=20")
+    assert bad.returncode == 2 and "gain=20 is out of range" in bad.stderr

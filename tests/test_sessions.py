@@ -302,3 +302,24 @@ def test_set_up_this_step_and_reset_parameters_in_a_tab(course) -> None:
         wait_for(lambda: session._inputs["noise_px"].value == 0.0, what="the input to show it")
     finally:
         tab.close()
+
+
+def test_a_teachers_preset_opens_every_new_tab_with_its_values() -> None:
+    """``vservo serve --lesson ID --set KEY=VALUE``: each tab's run and inputs start there."""
+    course = Course(port=0, lessons={LESSON.id: LESSON}, lesson_id=LESSON.id,
+                    values={"gain": 2.0, "robot": "ideal"})  # fmt: skip
+    tabs = []
+    try:
+        tabs = [FakeTab(course.port), FakeTab(course.port)]
+        wait_for(lambda: len(course.sessions) == 2, what="two sessions")
+        for session in course.sessions.values():
+            wait_for(lambda s=session: s.views_shown > 0, what="the first view")
+            assert (
+                session.runner.params["gain"] == 2.0 and session.runner.params["robot"] == "ideal"
+            )
+            assert session._inputs["gain"].value == 2.0
+            assert session._inputs["robot"].value == "ideal"
+    finally:
+        for tab in tabs:
+            tab.close()
+        course.stop()

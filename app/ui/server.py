@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import threading
 import warnings
+from typing import Any
 
 import viser
 
@@ -36,9 +37,12 @@ class Course:
         port: int = 8080,
         lesson_id: str | None = None,
         lessons: dict[str, Lesson] | None = None,
+        values: dict[str, Any] | None = None,
     ):
         self.lessons = lessons or all_lessons()
         self.first_lesson = lesson_id or next(iter(self.lessons))
+        # A teacher's preset: every new tab opens the first lesson with these values.
+        self.presets = {self.first_lesson: dict(values)} if values else {}
         self.sessions: dict[int, Session] = {}
         self._lock = threading.Lock()
         self._gone: set[int] = set()  # tabs that closed while their session was being built
@@ -73,7 +77,7 @@ class Course:
 
     def _connect(self, client) -> None:
         try:
-            session = Session(client, self.lessons, self.first_lesson)
+            session = Session(client, self.lessons, self.first_lesson, self.presets)
         except Exception:
             log.exception("could not open a session for client %s", client.client_id)
             return

@@ -48,9 +48,16 @@ def lesson_label(lesson: Lesson) -> str:
 class Session:
     """The course in one tab of ``client``; :meth:`close` when the tab goes away."""
 
-    def __init__(self, client, lessons: dict[str, Lesson], lesson_id: str):
+    def __init__(
+        self,
+        client,
+        lessons: dict[str, Lesson],
+        lesson_id: str,
+        presets: dict[str, dict[str, Any]] | None = None,
+    ):
         self.client = client
         self.lessons = lessons
+        self.presets = presets or {}  # lesson id -> the values a tab opens it with
         self.runner: LessonRunner | None = None
         self.lesson: Lesson | None = None
         self.frames_sent = 0  # camera images sent to the panel, for benchmarks
@@ -86,7 +93,7 @@ class Session:
                 return
             self._drop_lesson()
             lesson = self.lessons[lesson_id]
-            runner = LessonRunner(lesson)
+            runner = LessonRunner(lesson, self.presets.get(lesson_id))
             self.views_shown = 0
             self._build_panel(lesson, runner)
             eye, target = lesson.viewpoint or (VIEWPOINT["position"], VIEWPOINT["look_at"])
@@ -153,7 +160,7 @@ class Session:
                 "new run"
             )  # fmt: skip
             reset.on_click(lambda _event: self._reset_params())
-            self._add_inputs(gui, lesson)
+            self._add_inputs(gui, lesson, runner.params)
         self.plots = LivePlots(gui, tabs.add_tab("Plots")) if first.plots else None
         with tabs.add_tab("Equations"):
             for eq in lesson.equations:
@@ -164,9 +171,8 @@ class Session:
         download.on_click(self._download)
         self._next_plot = 0.0
 
-    def _add_inputs(self, gui, lesson: Lesson) -> None:
+    def _add_inputs(self, gui, lesson: Lesson, values: dict[str, Any]) -> None:
         """One folder per group of parameters: live ones first, then those of the start."""
-        values = lesson.defaults()
         folders: dict[str, list[Param]] = {}
         for p in sorted(lesson.params, key=lambda p: not p.live):  # stable: declared order
             kind = "Live" if p.live else "Start (restarts the run)"
