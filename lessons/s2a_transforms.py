@@ -204,7 +204,8 @@ STEPS = (
         "Composition (7)-(8)",
         "The camera's pose in the base is the hand's pose composed with the camera's pose on "
         f"the hand: {X_0C} = {X_0E} ∘ {X_EC}. "
-        "Written out, R = R R (7) and t = R t + t (8): the "
+        "Written out, R<sub>0c</sub> = R<sub>0e</sub> R<sub>ec</sub> (7) and t<sub>0c</sub> = "
+        "R<sub>0e</sub> t<sub>ec</sub> + t<sub>0e</sub> (8): the "
         "readout computes it that way and compares with the camera's pose from the arm's "
         "kinematics. The difference is at the level of rounding.",
         "Move q4 and q6: the composed pose follows; the difference stays near 1e-16.",

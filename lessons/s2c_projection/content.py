@@ -87,7 +87,7 @@ STEPS = (
         "projected; one scale s = λ/z̄ for all. The green panel is an **affine camera (18)** "
         "fitted to measurements. Red segments join each corner's model image to its true "
         "(perspective) image.",
-        "Press Play, then drag distance_m and watch the three panels.",
+        "Drag distance_m and watch the three panels.",
         None,
     ),
     Step(

@@ -107,7 +107,7 @@ STEPS = (
         "from the same four dots and drives the pose error to zero. Both are drawn in one "
         "camera image: orange dots and trails for IBVS, purple for PBVS.",
         "Press play and watch both sets of dots reach the green rings.",
-        lambda pair, p: pair.k > 10,
+        lambda pair, p: pair.converged,  # both runs: every dot on its ring
     ),
     Step(
         "Straight in the image, or straight in space",
