@@ -47,3 +47,16 @@ def test_a_chart_waits_for_two_points_and_is_made_again_after_a_reset() -> None:
     assert gui.made[0].removed and not plots.charts
     plots.update([_plot(3)])
     assert len(gui.made) == 2 and len(gui.made[1].data[0]) == 3
+
+
+def test_a_plot_of_zeros_says_so_and_gets_a_range() -> None:
+    """All zero so far (a joint that has not moved): the title says it, the axis has a span."""
+    gui = FakeGui()
+    plots = LivePlots(gui, contextlib.nullcontext())
+    x = np.arange(5) * 0.04
+    plots.update([Plot("speed", x, (("v", np.zeros(5)),))])
+    ((key, _),) = plots.charts.values()
+    assert key[3] == "speed (all zero so far)" and key[1] == (-1.0, 1.0)
+    plots.update([Plot("speed", x, (("v", np.array([0, 0, 0.5, 1, 2.0])),))])
+    ((key, _),) = plots.charts.values()
+    assert key[3] == "speed" and key[1] is None and gui.made[0].removed  # made again

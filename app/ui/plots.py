@@ -6,6 +6,10 @@ chart is made again. Log-scale plots show e(t) = e(0) exp(-K t) as a straight li
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
+
 from app.course.view import Plot
 
 __all__ = ["LivePlots"]
@@ -14,6 +18,22 @@ __all__ = ["LivePlots"]
 # it undefined through every later update of a visible chart: the line is never drawn.
 MIN_POINTS = 2
 COLORS = ("#d62728", "#2ca02c", "#1f77b4", "#ff9896", "#98df8a", "#aec7e8", "#9467bd", "#8c564b")
+
+
+def flat_as_said(plot: Plot) -> Plot:
+    """A plot whose data is one value so far (all zero, say) gets a range around it and a
+    title that says so: uPlot would label its axis 0, 0, 0."""
+    if plot.log_y or plot.y_range is not None or not plot.series:
+        return plot
+    values = np.concatenate([np.asarray(v, dtype=float).ravel() for _, v, *_ in plot.series])
+    values = values[np.isfinite(values)]
+    if not values.size or np.ptp(values) > 0:
+        return plot
+    level = float(values[0])
+    half = max(1.0, abs(level) * 0.1)
+    said = "all zero so far" if level == 0 else f"constant so far, {level:g}"
+    return dataclasses.replace(plot, name=f"{plot.name} ({said})", y_range=(level - half,
+                               level + half))  # fmt: skip
 
 
 def _options(plot: Plot) -> dict:
@@ -40,14 +60,15 @@ class LivePlots:
 
     def update(self, plots: list[Plot]) -> None:
         names = set()
-        for order, plot in enumerate(plots):
-            if len(plot.x) < MIN_POINTS:
+        for order, shown in enumerate(plots):
+            if len(shown.x) < MIN_POINTS:
                 continue  # no chart yet, or the run was reset: made again when data comes
-            names.add(plot.name)
+            plot = flat_as_said(shown)
+            names.add(shown.name)
             labels = tuple((label, *color) for label, _, *color in plot.series)
             data = (plot.x, *(values for _, values, *_ in plot.series))
-            key = (labels, plot.y_range, plot.log_y)
-            known = self.charts.get(plot.name)
+            key = (labels, plot.y_range, plot.log_y, plot.name)
+            known = self.charts.get(shown.name)
             if known is not None and known[0] == key:
                 known[1].data = data
                 continue
@@ -57,7 +78,7 @@ class LivePlots:
                 chart = self.gui.add_uplot(
                     data, title=plot.name, aspect=2.0, order=order, **_options(plot)
                 )  # in the view's order, also when one is made again
-            self.charts[plot.name] = (key, chart)
+            self.charts[shown.name] = (key, chart)
         for name in [n for n in self.charts if n not in names]:
             self.charts.pop(name)[1].remove()
 
