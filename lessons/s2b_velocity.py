@@ -136,6 +136,29 @@ def _advance(loop: SceneLoop, dt: float) -> None:
     P = geo.transform_points(device.T_world_ee(), np.array([POINTS_E[loop.params["point"]]]))[0]
     v = point_velocities(base_screw(loop.params, device.T_world_ee()), P[None])[0]
     loop.record(P_x=P[0], P_y=P[1], P_z=P[2], speed_predicted=np.linalg.norm(v))
+    _stop_when_held(loop, limited, dt)
+
+
+HELD_FRACTION = 0.05  # the point is held when it moves at under this share of (12)'s speed
+HELD_SAMPLES = 10  # ... for this many samples in a row, at a joint limit
+
+
+def _stop_when_held(loop: SceneLoop, limited: bool, dt: float) -> None:
+    """End the run once the joint limits hold the hand: the point has all but stopped while
+    the screw still asks it to move (the browser would otherwise say "running" for ever)."""
+    held = loop.state.get("held", 0) + 1 if limited else 0
+    rows = loop.rows[-2:]
+    if held and len(rows) == 2:
+        step = [rows[1][c] - rows[0][c] for c in ("P_x", "P_y", "P_z")]
+        moving = float(np.linalg.norm(step)) / dt  # [m/s]
+        asked = rows[1]["speed_predicted"]
+        held = held if asked > 0 and moving < HELD_FRACTION * asked else 0
+        if held >= HELD_SAMPLES:
+            loop.stop(
+                f"held by the joint limits: the {loop.params['point']} moves at "
+                f"{1e3 * moving:.1f} mm/s of the {1e3 * asked:.0f} mm/s that (12) asks"
+            )
+    loop.state["held"] = held
 
 
 # --- the view --------------------------------------------------------------------------------

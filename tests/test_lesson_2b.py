@@ -48,3 +48,14 @@ def test_the_panda_follows_the_screw_until_its_limits() -> None:
         loop.step()
     moved = loop.view().points[0].points_world[0] - start
     np.testing.assert_allclose(moved, [0.05 * 0.4, 0.0, 0.0], atol=2e-4)
+
+
+def test_a_hand_held_by_its_joint_limits_ends_the_run_and_says_why() -> None:
+    """Issue 12: at a joint limit the run said "running" for ever while the fingertip stood."""
+    loop = LESSON.start(LESSON.resolve({"Tz": 0.2}))  # straight up, out of the arm's reach
+    while loop.step():
+        assert loop.t < 10.0, "the run should stop once the limits hold the hand"
+    assert loop.stop_reason.startswith("held by the joint limits: the fingertip moves at")
+    free = LESSON.start(LESSON.resolve({"wz": 30.0}))  # a turn the arm can follow
+    for _ in range(100):
+        assert free.step()
