@@ -1,20 +1,19 @@
 """A lesson running in real time: its loop in a worker thread, driven from any other thread.
 
-The UI (or a test) only hands values to the runner: :meth:`LessonRunner.set_param`,
-:meth:`~LessonRunner.play`, :meth:`~LessonRunner.pause`, :meth:`~LessonRunner.step_once`,
-:meth:`~LessonRunner.reset`, :meth:`~LessonRunner.set_speed`. The worker applies them before
-its next tick: live parameters through the lesson's ``configure``, the others (those that
-define the start) by building a new run. A storm of slider events therefore coalesces to the
-latest value, and no callback ever runs the simulation.
+The UI (or a test) only hands values to the runner: :meth:`LessonRunner.set_param`, and
+typed commands (:class:`Control`, :class:`SetSpeed`, :class:`ShowStep`, :class:`SetParams`)
+through :meth:`~LessonRunner.play`, :meth:`~LessonRunner.pause`,
+:meth:`~LessonRunner.step_once`, :meth:`~LessonRunner.reset`, :meth:`~LessonRunner.set_speed`,
+:meth:`~LessonRunner.set_step`, :meth:`~LessonRunner.reset_params` and
+:meth:`~LessonRunner.set_up_step`. The worker applies them before its next tick: live
+parameters through the lesson's ``configure``, the others (those that define the start) by
+building a new run. A storm of slider events therefore coalesces to the latest value, and no
+callback ever runs the simulation.
 
 The worker ticks at the loop's sample period divided by ``speed`` (wall clock), and after a
 tick (at most ``max_fps`` times a second) or any change it hands a :class:`Snapshot` to the
-``sink``. Nothing here imports viser: the same runner serves a browser tab or a test.
-
-A lesson's loop is anything with ``step() -> bool``, ``k``, ``t``, ``settings.period``,
-``stopped``, ``converged``, ``stop_reason``, ``csv()`` and ``view()`` (an
-:class:`~app.course.view.View`): :class:`~app.sim.servo_loop.ServoLoop` and
-:class:`~app.course.scene_loop.SceneLoop`.
+``sink``. Nothing here imports viser: the same runner serves a browser tab or a test. It
+drives any :class:`~app.course.lesson.LessonLoop`.
 """
 
 from __future__ import annotations
