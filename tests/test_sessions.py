@@ -323,3 +323,21 @@ def test_a_teachers_preset_opens_every_new_tab_with_its_values() -> None:
         for tab in tabs:
             tab.close()
         course.stop()
+
+
+def test_the_checks_tab_runs_the_lessons_checks_with_their_figures(course) -> None:
+    tab = FakeTab(course.port)
+    try:
+        wait_for(lambda: course.sessions, what="a session")
+        (session,) = course.sessions.values()
+        wait_for(lambda: session.views_shown > 0, what="the first view")
+        panel = session.checks
+        assert f"{len(LESSON.checks)} checks" in panel.results.content
+        panel.start()
+        assert panel.done.wait(120), "the checks should finish"
+        text = panel.results.content
+        assert f"{len(LESSON.checks)} of {len(LESSON.checks)} checks pass" in text
+        assert "visp\\-191\\-iterations" in text and "191" in text  # names escaped, figures
+        assert not panel.button.disabled
+    finally:
+        tab.close()

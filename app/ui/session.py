@@ -17,6 +17,7 @@ from typing import Any
 from app.course.lesson import Lesson, Param, ParamError
 from app.course.runner import SPEEDS, LessonRunner, Snapshot
 from app.ui.arm3d import panda_visual
+from app.ui.checks_panel import ChecksPanel
 from app.ui.guide import GuidePanel
 from app.ui.plots import LivePlots
 from app.ui.scene3d import VIEWPOINT, SceneView
@@ -165,6 +166,8 @@ class Session:
         with tabs.add_tab("Equations"):
             for eq in lesson.equations:
                 gui.add_markdown(equation_markdown(eq))
+        with tabs.add_tab("Checks"):
+            self.checks = ChecksPanel(gui, lesson)
         download = add(
             gui.add_button("Download trace (.csv)", hint="the run so far, one row per sample")
         )
