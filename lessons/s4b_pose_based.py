@@ -71,7 +71,7 @@ def _true_mm(loop) -> float:
 
 
 def _estimated(loop) -> tuple[float, float]:
-    est = loop.extra["error_estimated"]
+    est = loop.recorder.rows["error_estimated"]
     if not est:
         return float("inf"), float("inf")
     w = np.asarray(est[-1])

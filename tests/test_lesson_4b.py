@@ -38,7 +38,8 @@ def test_live_gains_act_on_the_running_loop() -> None:
     twin = LESSON.build(params)
     twin.step()
     twin.step()
-    fast, slow = loop.extra["velocity_ee"][-1], twin.extra["velocity_ee"][-1]
+    fast = loop.recorder.latest("velocity_ee")[-1]
+    slow = twin.recorder.latest("velocity_ee")[-1]
     np.testing.assert_allclose(fast[:3], 2.0 * slow[:3], rtol=1e-9)
     np.testing.assert_allclose(fast[3:], 0.5 * slow[3:], rtol=1e-9)
 

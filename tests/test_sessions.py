@@ -297,9 +297,12 @@ def test_set_up_this_step_and_reset_parameters_in_a_tab(course) -> None:
         wait_for(lambda: session._inputs["gain"].value == 0.5, what="the input to show it")
         tab.type_into(session._inputs["noise_px"], 1.0)
         wait_for(lambda: runner.params["noise_px"] == 1.0, what="the typed noise")
+        revision = runner.revision
         session._reset_params()
         wait_for(lambda: runner.params == LESSON.defaults(), what="the defaults")
         wait_for(lambda: session._inputs["noise_px"].value == 0.0, what="the input to show it")
+        assert runner.revision > revision, "Reset parameters starts a new run"
+        assert session._inputs["gain"].value == 0.5 and runner.loop.k == 0
     finally:
         tab.close()
 

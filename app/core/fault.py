@@ -11,7 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["RUNAWAY_DEPTH_M", "RUNAWAY_SPEED", "ServoFault", "command_fault", "view_fault"]
+__all__ = [
+    "RUNAWAY_DEPTH_M",
+    "RUNAWAY_SPEED",
+    "ServoFault",
+    "command_fault",
+    "raise_view_fault",
+    "view_fault",
+]
 
 RUNAWAY_DEPTH_M = 100.0  # a camera this far from the target has diverged
 RUNAWAY_SPEED = 1e3  # a commanded speed above this [m/s or rad/s] has diverged
@@ -34,6 +41,20 @@ def view_fault(proj) -> tuple[str, int] | None:
     if float(proj.depth.max()) > RUNAWAY_DEPTH_M:
         return "runaway", int(np.argmax(proj.depth))
     return None
+
+
+def raise_view_fault(proj, behind: str, outside: str, runaway: str, names=None) -> None:
+    """Raise :class:`ServoFault` when :func:`view_fault` finds a point the loop cannot use,
+    worded by the template of its kind. A template may name ``i`` (the point), ``name``
+    (``names[i]``, or ``i``), ``z`` (its depth [m]) and ``u``, ``v`` (its pixel)."""
+    fault = view_fault(proj)
+    if fault is None:
+        return
+    kind, i = fault
+    u, v = proj.px[i]
+    name = i if names is None else names[i]
+    template = {"behind": behind, "outside": outside, "runaway": runaway}[kind]
+    raise ServoFault(template.format(i=i, name=name, z=proj.depth[i], u=u, v=v))
 
 
 def command_fault(screw: np.ndarray) -> str | None:

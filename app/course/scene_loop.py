@@ -46,7 +46,7 @@ class SceneLoop(RunState):
         self.settings = LoopSettings(period=period, max_steps=max_steps)
         self.state: dict[str, Any] = {}  # the lesson's own state
         self.rows: list[dict[str, float]] = []
-        self.meta: dict[str, Any] = {"params": dict(params)}  # the trace's metadata
+        self.meta: dict[str, Any] = {}  # the trace's metadata (its params come from self.params)
         self.k = 0
         self.stop_reason: str | None = None
         self._measure = measure  # numbers of the current setting: a record row per change
@@ -127,8 +127,7 @@ class SceneLoop(RunState):
             for name in names
         }
         reason = self.stop_reason or ("running" if self.animated else "static")
-        self.meta["params"] = dict(self.params)
-        return Trace(t, columns, reason, dict(self.meta), "scene")
+        return Trace(t, columns, reason, {**self.meta, "params": dict(self.params)}, "scene")
 
     def csv(self) -> str:
         """The record as CSV (:meth:`Trace.to_csv`)."""

@@ -223,11 +223,6 @@ class PoseServoLoop(Pipeline):
         return self.setup == ECL
 
     @property
-    def extra(self) -> dict[str, list]:
-        """The record so far, column by column (lists; the PBVS columns among them)."""
-        return self.recorder.rows
-
-    @property
     def last_estimate(self) -> dict[str, np.ndarray]:
         """The latest ``T_cam_target`` (and ``T_cam_ee``) estimated; empty before any."""
         return self.belief or {}

@@ -80,8 +80,3 @@ class ServoLoop(Pipeline):
     @T_ee_cam_estimated.setter
     def T_ee_cam_estimated(self, T: np.ndarray) -> None:
         self.act.T_ee_frame = np.array(T, dtype=float)
-
-    @property
-    def tolerance_px(self) -> float:
-        """The convergence threshold in force [px] (see LoopSettings.effective_tolerance)."""
-        return self.law.tolerance_px(self.settings)

@@ -109,6 +109,8 @@ class GuidePanel:
 
     def show(self, done: tuple[bool, ...], params: dict | None = None) -> None:
         """Redraw if the ticks, or whether the settings are the step's set-up, changed."""
+        if done == self.done and params == self.params:
+            return
         before = setup_line(self.lesson, self.index, self.params)
         after = setup_line(self.lesson, self.index, params)
         self.params = params

@@ -216,7 +216,22 @@ class VelocityError:
         return Command(command.screw - v_hat, command.columns)
 
 
-class JointServoRate:
+class _JointAct:
+    """What both joint-level act stages share: the task (its frame), the settings (the joint
+    period), and ``applied``, the latest joint command."""
+
+    def __init__(self, task, settings):
+        self.task = task
+        self.settings = settings
+        self.applied: np.ndarray | None = None
+
+    def _joint_periods(self, world: JointArm, duration: float) -> int:
+        """The joint periods in ``duration`` [s], at the joint period in force."""
+        world.use_period(self.settings.joint_period)
+        return world.joint_periods(duration)
+
+
+class JointServoRate(_JointAct):
     """Stage 5 of dynamic look-and-move (Figs. 3, 4): the robot's resolved-rate interface
     (:meth:`~app.robot.devices.PandaArm.joint_velocities`: damped least squares, posture
     pull in the null space, velocity limits) turns the screw, in the task's frame now, into
@@ -224,15 +239,9 @@ class JointServoRate:
     ``h``: the set-point ``q_ref`` advances by ``dq_ref h`` each joint period.
     ``applied``: the latest ``dq_ref``."""
 
-    def __init__(self, task, settings):
-        self.task = task
-        self.settings = settings
-        self.applied: np.ndarray | None = None
-
     def act(self, world: JointArm, screw: np.ndarray, duration: float) -> bool:
         s = self.settings
-        world.use_period(s.joint_period)
-        n = world.joint_periods(duration)
+        n = self._joint_periods(world, duration)
         if n < 1:
             return False
         dq_ref, report = world.arm.joint_velocities(screw, self.task.frame(world.arm))
@@ -242,7 +251,7 @@ class JointServoRate:
         return report.velocity_limited or bool(log.stopped_at_limit)
 
 
-class HeldTorque:
+class HeldTorque(_JointAct):
     """Stage 5 of direct visual servo (Figs. 5, 6): no joint servo; the torques
     ``tau = s Kd R(screw)`` [N m] (``R`` the minimum-norm resolution in the task's frame at
     the measured joints, :func:`resolve_min_norm`; ``Kd`` the joint servo's velocity gain,
@@ -250,15 +259,9 @@ class HeldTorque:
     latest torques, as the joints' limits clip them. The joint servo's set-point follows
     the arm, so that a change to look-and-move starts where the arm is."""
 
-    def __init__(self, task, settings):
-        self.task = task
-        self.settings = settings
-        self.applied: np.ndarray | None = None
-
     def act(self, world: JointArm, screw: np.ndarray, duration: float) -> bool:
         s = self.settings
-        world.use_period(s.joint_period)
-        n = world.joint_periods(duration)
+        n = self._joint_periods(world, duration)
         if n < 1:
             return False
         resolved = resolve_min_norm(world.arm, screw, self.task.frame(world.arm))

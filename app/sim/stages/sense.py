@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.core.camera import Projection
-from app.core.fault import ServoFault, view_fault
+from app.core.fault import raise_view_fault
 from app.sim.pipeline import Seen
 
 __all__ = ["EyeInHandPoints", "PoseTargets"]
@@ -18,32 +17,13 @@ class EyeInHandPoints:
     def sense(self, world) -> Seen:
         obs = world.observe()
         proj = obs.projection
-        fault = view_fault(proj)
-        if fault is not None:
-            kind, i = fault
-            if kind == "behind":
-                raise ServoFault(
-                    f"point {i} is behind the camera (z = {proj.depth[i]:.3f} m): "
-                    "it cannot be projected"
-                )
-            if kind == "outside":
-                u, v = proj.px[i]
-                raise ServoFault(f"feature {i} left the image at ({u:.1f}, {v:.1f}) px")
-            raise ServoFault(f"diverged: the target is {proj.depth[i]:.0f} m from the camera")
+        raise_view_fault(
+            proj,
+            behind="point {i} is behind the camera (z = {z:.3f} m): it cannot be projected",
+            outside="feature {i} left the image at ({u:.1f}, {v:.1f}) px",
+            runaway="diverged: the target is {z:.0f} m from the camera",
+        )
         return Seen(obs.T_cam_target, {"target": proj}, {"T_world_cam": obs.T_world_cam})
-
-
-def _check_view(what: str, proj: Projection) -> None:
-    fault = view_fault(proj)
-    if fault is None:
-        return
-    kind, i = fault
-    if kind == "behind":
-        raise ServoFault(f"{what} point {i} is behind the camera: it cannot be seen")
-    if kind == "outside":
-        u, v = proj.px[i]
-        raise ServoFault(f"{what} feature {i} left the image at ({u:.0f}, {v:.0f}) px")
-    raise ServoFault(f"diverged: the {what} is {proj.depth[i]:.0f} m away")
 
 
 class PoseTargets:
@@ -60,7 +40,13 @@ class PoseTargets:
         if self.observe_marker:
             used["marker"] = obs.marker
         for name, proj in used.items():
-            _check_view("target" if name == "target" else "hand marker", proj)
+            what = "target" if name == "target" else "hand marker"
+            raise_view_fault(
+                proj,
+                behind=what + " point {i} is behind the camera: it cannot be seen",
+                outside=what + " feature {i} left the image at ({u:.0f}, {v:.0f}) px",
+                runaway="diverged: the " + what + " is {z:.0f} m away",
+            )
         extra = {"T_world_cam": obs.T_world_cam, "T_cam_marker": obs.T_cam_marker}
         return Seen(obs.T_cam_target, used, extra)
 

@@ -35,7 +35,7 @@ from app.control.pbvs_point import distance_to_line
 from app.control.stereo import LineTask
 from app.core import geometry as geo
 from app.core.camera import Projection
-from app.core.fault import ServoFault, view_fault
+from app.core.fault import ServoFault, raise_view_fault
 from app.estimation.stereo import triangulate_rig
 from app.robot.devices import Device, PandaArm
 from app.sim.pipeline import Command, LoopSettings, Pipeline, Seen
@@ -117,16 +117,14 @@ def panda_holding(tool_ee, P_world, R_world_ee) -> PandaArm:
 
 # --- stage 1: sense ----------------------------------------------------------------------------
 def _check_seen(cam: RigCamera, proj: Projection, names: Sequence[str]) -> None:
-    fault = view_fault(proj)
-    if fault is None:
-        return
-    kind, i = fault
-    if kind == "behind":
-        raise ServoFault(f"{names[i]} is behind {cam.name}: it cannot be seen")
-    if kind == "outside":
-        u, v = proj.px[i]
-        raise ServoFault(f"{names[i]} left {cam.name}'s image at ({u:.0f}, {v:.0f}) px")
-    raise ServoFault(f"diverged: {names[i]} is {proj.depth[i]:.0f} m from {cam.name}")
+    camera = cam.name.replace("{", "{{").replace("}", "}}")  # a literal in the templates
+    raise_view_fault(
+        proj,
+        behind="{name} is behind " + camera + ": it cannot be seen",
+        outside="{name} left " + camera + "'s image at ({u:.0f}, {v:.0f}) px",
+        runaway="diverged: {name} is {z:.0f} m from " + camera,
+        names=names,
+    )
 
 
 class RigProjections:
