@@ -122,7 +122,7 @@ def test_switching_lesson_replaces_the_runner(course) -> None:
         session.picker.value = "V-D · 5d-copy · A second lesson for the picker"
         wait_for(lambda: session.lesson.id == "5d-copy", what="the switch")
         assert session.runner is not first and not first.alive and session.runner.alive
-        assert set(session._inputs) == {p.name for p in SECOND.params}
+        assert set(session.inputs.handles) == {p.name for p in SECOND.params}
     finally:
         tab.close()
 
@@ -132,7 +132,7 @@ def test_bad_input_in_a_field_is_refused_and_shown(course) -> None:
     try:
         wait_for(lambda: course.sessions, what="a session")
         (session,) = course.sessions.values()
-        start = session._inputs["start"]
+        start = session.inputs.handles["start"]
         default = LESSON.param("start").default
         start.value = "<b>1,2</b>"  # as if typed: the callback runs
         assert start.value == "<b>1,2</b>", "not put back while the student may still type"
@@ -140,7 +140,7 @@ def test_bad_input_in_a_field_is_refused_and_shown(course) -> None:
         wait_for(lambda: "kept" in session.status.content, what="the notice")
         assert "<b>" not in session.status.content, "user text must reach markdown escaped"
         assert "&lt;b&gt;1,2&lt;/b&gt;" in session.status.content
-        note = session._notes["start"]
+        note = session.inputs._notes["start"]
         assert note.visible and "&lt;b&gt;" in note.content and "<b>" not in note.content
         assert note.order == start.order + 0.5, "the notice sits right under its field"
         assert session.runner.params["start"] == default
@@ -161,15 +161,15 @@ def test_what_the_browser_sends_is_put_back_and_said_when_refused_or_rounded(cou
         (session,) = course.sessions.values()
         runner, gain, delay = (
             session.runner,
-            session._inputs["gain"],
-            session._inputs["delay_frames"],
+            session.inputs.handles["gain"],
+            session.inputs.handles["delay_frames"],
         )
         wait_for(lambda: session.views_shown > 0, what="the first view")
         tab.type_into(gain, 19)
         said = escape("gain: 19 is out of range 0 to 10 1/s; kept 0.5")
         wait_for(lambda: said in session.status.content, what="the out-of-range notice")
         assert gain.value == 0.5 and runner.latest("gain") == 0.5, "the field shows what is used"
-        assert session._notes["gain"].visible
+        assert session.inputs._notes["gain"].visible
         tab.type_into(gain, 2.0)  # a good value clears the notice
         wait_for(lambda: runner.params["gain"] == 2.0, what="gain 2")
         wait_for(lambda: "kept" not in session.status.content, what="the notice to go")
@@ -191,9 +191,9 @@ def test_a_diverging_run_is_shown_and_reset_works(course) -> None:
         wait_for(lambda: course.sessions, what="a session")
         (session,) = course.sessions.values()
         runner = session.runner
-        session._inputs["robot"].value = "ideal"
-        session._inputs["start"].value = "0,0,0.75,0,0,180"
-        session._inputs["gain"].value = 2.0
+        session.inputs.handles["robot"].value = "ideal"
+        session.inputs.handles["start"].value = "0,0,0.75,0,0,180"
+        session.inputs.handles["gain"].value = 2.0
         wait_for(lambda: runner.params["start"] == "0,0,0.75,0,0,180", what="the typed start")
         session._set_speed("x4")
         session._run_command("Play")
@@ -266,11 +266,11 @@ def test_view_items_that_come_and_go_are_added_and_removed() -> None:
         wait_for(lambda: session.views_shown > 0, what="the first view")
         assert set(session._images) == {"first"} and session.plots is None
         assert len([n for n in session.scene.handles if n.startswith("/frame/")]) == 1
-        session._inputs["extra"].value = True
+        session.inputs.handles["extra"].value = True
         wait_for(lambda: set(session._images) == {"first", "second"}, what="the second panel")
         wait_for(lambda: "/frame/b" in session.scene.handles, what="the second frame")
         wait_for(lambda: session.plots is not None and "p" in session.plots.charts, what="a plot")
-        session._inputs["extra"].value = False
+        session.inputs.handles["extra"].value = False
         wait_for(lambda: set(session._images) == {"first"}, what="the panel to go")
         wait_for(lambda: "/frame/b" not in session.scene.handles, what="the frame to go")
         wait_for(lambda: not session.plots.charts, what="the plot to go")
@@ -288,21 +288,23 @@ def test_set_up_this_step_and_reset_parameters_in_a_tab(course) -> None:
         (session,) = course.sessions.values()
         wait_for(lambda: session.views_shown > 0, what="the first view")
         runner = session.runner
-        tab.type_into(session._inputs["gain"], 3.0)
+        tab.type_into(session.inputs.handles["gain"], 3.0)
         wait_for(lambda: runner.params["gain"] == 3.0, what="the typed gain")
         step = next(i for i, s in enumerate(LESSON.steps) if s.setup is not None)
         session.guide.index = step  # the student has gone to that step
         session.guide._set_up_clicked(None)
         wait_for(lambda: runner.params["gain"] == 0.5, what="the set-up")
-        wait_for(lambda: session._inputs["gain"].value == 0.5, what="the input to show it")
-        tab.type_into(session._inputs["noise_px"], 1.0)
+        wait_for(lambda: session.inputs.handles["gain"].value == 0.5, what="the input to show it")
+        tab.type_into(session.inputs.handles["noise_px"], 1.0)
         wait_for(lambda: runner.params["noise_px"] == 1.0, what="the typed noise")
         revision = runner.revision
         session._reset_params()
         wait_for(lambda: runner.params == LESSON.defaults(), what="the defaults")
-        wait_for(lambda: session._inputs["noise_px"].value == 0.0, what="the input to show it")
+        wait_for(
+            lambda: session.inputs.handles["noise_px"].value == 0.0, what="the input to show it"
+        )
         assert runner.revision > revision, "Reset parameters starts a new run"
-        assert session._inputs["gain"].value == 0.5 and runner.loop.k == 0
+        assert session.inputs.handles["gain"].value == 0.5 and runner.loop.k == 0
     finally:
         tab.close()
 
@@ -320,8 +322,8 @@ def test_a_teachers_preset_opens_every_new_tab_with_its_values() -> None:
             assert (
                 session.runner.params["gain"] == 2.0 and session.runner.params["robot"] == "ideal"
             )
-            assert session._inputs["gain"].value == 2.0
-            assert session._inputs["robot"].value == "ideal"
+            assert session.inputs.handles["gain"].value == 2.0
+            assert session.inputs.handles["robot"].value == "ideal"
     finally:
         for tab in tabs:
             tab.close()

@@ -187,10 +187,10 @@ def test_it_runs_in_a_browser_tabs_session(lesson) -> None:
         wait_for(lambda: course.sessions, what="a session")
         (session,) = course.sessions.values()
         wait_for(lambda: session.views_shown > 0, what="the first view")
-        assert set(session._inputs) == {p.name for p in lesson.params}
+        assert set(session.inputs.handles) == {p.name for p in lesson.params}
         runner = session.runner
-        session._inputs["jacobian"].value = "mean"  # the dropdown sends what it shows
-        session._inputs["gain"].value = 2.0
+        session.inputs.handles["jacobian"].value = "mean"  # the dropdown sends what it shows
+        session.inputs.handles["gain"].value = 2.0
         wait_for(lambda: runner.params["gain"] == 2.0, what="the gain")
         assert runner.params["jacobian"] == "mean" and runner.revision == 1
         session._set_speed("x4")

@@ -14,22 +14,15 @@ import threading
 import time
 from typing import Any
 
-from app.course.lesson import Lesson, Param, ParamError
+from app.course.lesson import Lesson
 from app.course.runner import SPEEDS, LessonRunner, Snapshot
 from app.ui.arm3d import panda_visual
 from app.ui.checks_panel import ChecksPanel
 from app.ui.guide import GuidePanel
+from app.ui.param_inputs import ParamInputs
 from app.ui.plots import LivePlots
 from app.ui.scene3d import VIEWPOINT, SceneView
 from app.ui.text import equation_markdown, escape
-from app.ui.widgets import (
-    Reading,
-    add_param_input,
-    format_value,
-    is_text_input,
-    read_input,
-    to_widget_value,
-)
 
 __all__ = ["RUN_BUTTONS", "Session", "lesson_label"]
 
@@ -38,7 +31,6 @@ log = logging.getLogger(__name__)
 RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
 SPEED_LABELS = tuple(f"x{s:g}" for s in SPEEDS)
 PLOT_PERIOD = 0.2  # [s] between two plot updates
-TEXT_SETTLE = 0.8  # [s] without a keystroke before a text field's text is read
 
 
 def lesson_label(lesson: Lesson) -> str:
@@ -64,14 +56,9 @@ class Session:
         self.frames_sent = 0  # camera images sent to the panel, for benchmarks
         self.views_shown = 0  # views of the current lesson drawn in full (tests poll it)
         self._switch = threading.Lock()  # one lesson change at a time
-        self._quiet = threading.local()  # set while the session itself writes an input
+        self._quiet = threading.local()  # set while the session itself writes the picker
         self._handles: list[Any] = []
-        self._inputs: dict[str, Any] = {}
-        self._notes: dict[str, Any] = {}  # parameter -> the notice line of its folder
-        self._note_lines: list[Any] = []  # those lines, one per folder
-        self._ui_notice = ""  # why an input was refused or altered, for the status line
-        self._typing = threading.RLock()  # one input's value read and put back at a time
-        self._settle: dict[str, threading.Timer] = {}  # text fields waiting for typing to stop
+        self.inputs: ParamInputs | None = None  # the Parameters tab of the current lesson
         self._closed = False
         gui = client.gui
         gui.configure_theme(control_width="large", show_logo=False, show_share_button=False)
@@ -115,11 +102,9 @@ class Session:
         for handle in reversed(self._handles):
             handle.remove()
         self._handles.clear()
-        self._cancel_settling()
-        self._inputs.clear()
-        self._notes.clear()
-        self._note_lines.clear()
-        self._ui_notice = ""
+        if self.inputs is not None:
+            self.inputs.close()
+            self.inputs = None
 
     def _add(self, handle):
         self._handles.append(handle)
@@ -161,7 +146,7 @@ class Session:
                 "new run"
             )  # fmt: skip
             reset.on_click(lambda _event: self._reset_params())
-            self._add_inputs(gui, lesson, runner.params)
+            self.inputs = ParamInputs(gui, lesson, runner)
         self.plots = LivePlots(gui, tabs.add_tab("Plots")) if first.plots else None
         with tabs.add_tab("Equations"):
             for eq in lesson.equations:
@@ -173,25 +158,6 @@ class Session:
         )
         download.on_click(self._download)
         self._next_plot = 0.0
-
-    def _add_inputs(self, gui, lesson: Lesson, values: dict[str, Any]) -> None:
-        """One folder per group of parameters: live ones first, then those of the start."""
-        folders: dict[str, list[Param]] = {}
-        for p in sorted(lesson.params, key=lambda p: not p.live):  # stable: declared order
-            kind = "Live" if p.live else "Start (restarts the run)"
-            title = f"{kind}: {p.group}" if p.group else kind
-            folders.setdefault(title, []).append(p)
-        for title, params in folders.items():
-            with gui.add_folder(title):
-                for p in params:
-                    self._inputs[p.name] = add_param_input(
-                        gui, p, values[p.name], self._param_changed
-                    )
-                # Why an input was refused, moved right under it: the status line is out of
-                # sight once the panel is scrolled down to the inputs.
-                note = gui.add_markdown("", visible=False)
-                self._notes.update(dict.fromkeys((p.name for p in params), note))
-                self._note_lines.append(note)
 
     # --- callbacks (viser's threads): hand values to the runner ------------------------
     @contextlib.contextmanager
@@ -206,77 +172,6 @@ class Session:
     def _picked(self, event) -> None:
         if not getattr(self._quiet, "on", False):
             self.open(self._labels[event.target.value])
-
-    def _param_changed(self, param: Param, raw: Any) -> None:
-        """What an input sent: used, or refused and put back, and said why (one line)."""
-        if getattr(self._quiet, "on", False) or self.runner is None:
-            return
-        with self._typing:
-            runner = self.runner
-            if is_text_input(param) and isinstance(raw, str):
-                self._settle_later(param, raw, runner)  # read once the typing stops
-                return
-            self._cancel_settling(param.name)
-            self._take(param, raw, read_input(param, raw, runner.latest(param.name)), runner)
-
-    def _take(self, param: Param, raw: Any, reading: Reading, runner: LessonRunner) -> None:
-        notice = reading.notice
-        if not reading.refused:
-            try:
-                runner.set_param(param.name, reading.value)
-            except ParamError as err:
-                notice = f"{err}; kept {format_value(param, runner.latest(param.name))}"
-        if notice:  # refused or altered: the input shows what the loop uses
-            used = to_widget_value(param, runner.latest(param.name))
-            handle = self._inputs.get(param.name)
-            if handle is not None and handle.value != used:
-                with self._quietly():
-                    handle.value = used
-        self._say(param.name, notice)
-        runner.refresh()
-
-    def _say(self, name: str, notice: str, status: bool = True) -> None:
-        """``notice`` under input ``name`` and (``status``) on the status line; "": clear."""
-        if status:
-            self._ui_notice = notice
-        for note in self._note_lines:
-            if note.visible and note is not self._notes.get(name):
-                note.visible = False
-        note, handle = self._notes.get(name), self._inputs.get(name)
-        if note is None or handle is None:
-            return
-        if notice:
-            note.order = handle.order + 0.5  # orders are whole numbers: right after the input
-            note.content = f"⚠ {escape(notice)}"
-        note.visible = bool(notice)
-
-    def _settle_later(self, param: Param, raw: str, runner: LessonRunner) -> None:
-        """Read ``raw`` once the field has had no keystroke for TEXT_SETTLE: a text field sends
-        every keystroke, and "1,2" on the way to "1,2,3,0,0,0" is no pose to refuse (nor "1"
-        on the way to "1e9" a value to run)."""
-        self._cancel_settling(param.name)
-        timer = threading.Timer(TEXT_SETTLE, self._settled, args=(param, raw, runner))
-        timer.daemon = True
-        self._settle[param.name] = timer
-        timer.start()
-
-    def _settled(self, param: Param, raw: str, runner: LessonRunner) -> None:
-        with self._typing:
-            if self._settle.get(param.name) is not threading.current_thread():
-                return  # a keystroke came since
-            del self._settle[param.name]
-            handle = self._inputs.get(param.name)
-            if self._closed or runner is not self.runner or handle is None or handle.value != raw:
-                return
-            self._take(param, raw, read_input(param, raw, runner.latest(param.name)), runner)
-
-    def _cancel_settling(self, name: str | None = None) -> None:
-        with self._typing:
-            names = list(self._settle) if name is None else [name]
-            for n in names:
-                timer = self._settle.pop(n, None)
-                if timer is not None:
-                    timer.cancel()
 
     def _run_command(self, name: str) -> None:
         runner = self.runner
@@ -299,12 +194,12 @@ class Session:
 
     def _set_up_step(self, index: int) -> None:
         if self.runner is not None:
-            self._cancel_settling()  # a half-typed value must not land after the set-up
+            self.inputs.cancel_settling()  # a half-typed value must not land after the set-up
             self.runner.set_up_step(index)
 
     def _reset_params(self) -> None:
         if self.runner is not None:
-            self._cancel_settling()
+            self.inputs.cancel_settling()
             self.runner.reset_params()
 
     def _download(self, event) -> None:
@@ -349,7 +244,7 @@ class Session:
             self.readout.content = view.readout
             self.readout.visible = bool(view.readout)
         status = f"**{escape(snap.status())}**"
-        for notice in dict.fromkeys(n for n in (snap.notice, self._ui_notice) if n):
+        for notice in dict.fromkeys(n for n in (snap.notice, self.inputs.notice) if n):
             status += f"<br>⚠ {escape(notice)}"
         self.status.content = status
         self.scene.update(view)
@@ -361,23 +256,14 @@ class Session:
             self.plots.update(view.plots)
             self._next_plot = now + PLOT_PERIOD
         self.guide.show(snap.steps_done, snap.params)
-        for name, value in snap.inputs.items():  # set by the runner (a set-up, defaults)
-            handle = self._inputs.get(name)
-            shown = to_widget_value(self.lesson.param(name), value)
-            if handle is not None and handle.value != shown:
-                with self._typing, self._quietly():
-                    handle.value = shown
-                    self._say(name, "", status=False)
-        for name, value in snap.reverted.items():  # refused by the loop itself (its notice)
-            with self._typing, self._quietly():
-                self._inputs[name].value = to_widget_value(self.lesson.param(name), value)
-                self._say(name, snap.notice, status=False)
+        self.inputs.show(snap)
         self.views_shown += 1  # counted once drawn: a test that sees it sees the whole view
 
     def close(self) -> None:
         """Stop the runner (the tab is gone: its GUI went with it)."""
         with self._switch:
             self._closed = True
-            self._cancel_settling()
+            if self.inputs is not None:
+                self.inputs.close()
             if self.runner is not None:
                 self.runner.close()
