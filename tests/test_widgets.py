@@ -8,7 +8,7 @@ import math
 import pytest
 
 from app.course.lesson import Param, get_lesson
-from app.ui.widgets import is_text_input, read_input, to_widget_value
+from app.ui.widgets import BOX_DECIMALS, is_text_input, read_input, to_widget_value
 
 LESSON = get_lesson("5d-resolved-rate")
 GAIN = LESSON.param("gain")  # float 0..10 1/s, a slider
@@ -27,17 +27,65 @@ def test_the_inputs_are_the_ones_measured_in_the_browser() -> None:
     assert to_widget_value(SEED, 7) == "7" and to_widget_value(TOLERANCE, 0.5) == "0.5"
 
 
+def test_a_range_that_spans_three_decades_is_typed_as_text() -> None:
+    """The slider's box drops the e of 1e-3: where such values are useful, a text field."""
+    three = get_lesson("3-architectures")
+    assert is_text_input(three.param("tolerance_px"))  # 0.01 to 20: 2000 steps, 3.3 decades
+    assert not is_text_input(three.param("joint_rate_hz"))  # 100 to 10000: two decades
+    assert not is_text_input(three.param("gain"))  # from 0: no decades to span
+
+
+class FakeGui:
+    """Records the inputs made (the part of viser's GUI API that add_param_input uses)."""
+
+    def __init__(self):
+        self.made: list[tuple[str, str, dict]] = []
+
+    def _add(self, kind, label, **kwargs):
+        handle = type("Handle", (), {"on_update": lambda self, f: None})()
+        handle.kind, handle.label, handle.kwargs = kind, label, kwargs
+        self.made.append(handle)
+        return handle
+
+    def add_slider(self, label, **kw):
+        return self._add("slider", label, **kw)
+
+    def add_text(self, label, **kw):
+        return self._add("text", label, **kw)
+
+
+def test_a_sliders_box_takes_decimals_and_its_hint_says_how_typing_is_read() -> None:
+    """viser gives a 1-degree slider's box no decimals ("12.7" would arrive as 127)."""
+    from app.ui.widgets import add_param_input
+
+    gui = FakeGui()
+    q1 = get_lesson("2a-transforms").param("q1")
+    slider = add_param_input(gui, q1, 0.0, lambda p, v: None)
+    assert slider.kind == "slider" and slider.precision == BOX_DECIMALS >= 3
+    assert add_param_input(gui, DELAY, 0, lambda p, v: None).precision == BOX_DECIMALS
+    assert "read whole once you stop typing" in slider.kwargs["hint"]
+    assert "no 1e3" in slider.kwargs["hint"]
+    text = add_param_input(gui, TOLERANCE, 0.5, lambda p, v: None)
+    assert text.kind == "text" and "1e-3 works" in text.kwargs["hint"]
+    assert (
+        "1e-3" not in add_param_input(gui, START, "0,0,1,0,0,0", lambda p, v: None).kwargs["hint"]
+    )
+
+
 @pytest.mark.parametrize("raw", [0.0, 0.55, 10.0, 3])
 def test_a_legal_number_is_used_as_it_is(raw) -> None:
     reading = read_input(GAIN, raw, 0.5)
     assert reading.value == float(raw) and reading.notice == "" and not reading.refused
 
 
-@pytest.mark.parametrize("raw", [-5.0, 19.0, 1e9])
-def test_a_number_out_of_range_is_refused_and_says_what_is_kept(raw) -> None:
+@pytest.mark.parametrize(
+    ("raw", "shown"), [(-5.0, "-5"), (19.0, "19"), (1e9, "1000000000"), (12.75, "12.75")]
+)
+def test_a_number_out_of_range_is_refused_and_says_what_is_kept(raw, shown) -> None:
+    """The number is quoted as its box showed it (decimal, as typed)."""
     reading = read_input(GAIN, raw, 0.5)
     assert reading.refused
-    assert reading.notice == f"gain: {raw:g} is out of range 0 to 10 1/s; kept 0.5"
+    assert reading.notice == f"gain: {shown} is out of range 0 to 10 1/s; kept 0.5"
 
 
 @pytest.mark.parametrize("raw", [math.nan, math.inf, -math.inf])
@@ -84,9 +132,13 @@ def test_a_number_typed_as_text_is_read() -> None:
     ("text", "why"),
     [
         ("1,2", "'1,2' is 2 numbers, a pose is 6"),
-        ("a,b,c,d,e,f", "'a,b,c,d,e,f' is not 6 numbers"),
-        ("0,0,1,0,0,inf", "'0,0,1,0,0,inf' is not 6 numbers"),
+        ("0.5", "'0.5' is 1 number, a pose is 6"),
+        ("abc", "'abc' is not a number"),
+        ("a,b,c,d,e,f", "'a' in 'a,b,c,d,e,f' is not a number"),
+        ("0,0,1,0,x0,0", "'x0' in '0,0,1,0,x0,0' is not a number"),
+        ("0,0,1,0,0,inf", "'0,0,1,0,0,inf' is not finite"),
         ("", "the field is empty"),
+        ("  ", "the field is empty"),
     ],
 )
 def test_a_pose_that_is_not_one_is_refused(text, why) -> None:
@@ -99,6 +151,7 @@ def test_a_pose_is_used_and_long_text_is_shortened_in_the_notice() -> None:
     assert read_input(START, "0,0,1,0,0,5", "x").value == "0,0,1,0,0,5"
     reading = read_input(START, "9" * 200, "0,0,1,0,0,0")
     assert reading.refused and len(reading.notice) < 100 and "…" in reading.notice
+    assert reading.notice.endswith("is 1 number, a pose is 6; kept 0,0,1,0,0,0")
 
 
 def test_choices_and_bools_are_validated() -> None:

@@ -1,18 +1,22 @@
 """GUI inputs generated from a lesson's :class:`~app.course.lesson.Param` declarations, and what a
 value typed into them means for the loop.
 
-float / int: a slider with the unit in its label (a text field when the range has too many
-steps for a slider: seeds, sample counts, tolerances); choice: a dropdown; bool: a checkbox;
-pose: a text field ``x,y,z,rx,ry,rz`` (m, deg). The help text, the range and whether a change
-resets the run are in the input's hint.
+float / int: a slider with the unit in its label and a number box beside it (a text field when
+the range has too many steps for a slider, or spans three decades or more: tolerances, seeds,
+sample counts); choice: a dropdown; bool: a checkbox; pose: a text field ``x,y,z,rx,ry,rz``
+(m, deg). The help text, the range, whether a change resets the run and how typing is read
+are in the input's hint.
 
-What the browser sends (viser 1.1, measured in headless chromium): a slider's number box is a
-Mantine NumberInput that drops letters and a second decimal point itself ("1e9" arrives as 19,
-"0.5.5" as 0.55) and sends nothing for an empty or letters-only box; a number reaches the
-server as it is typed, out of range included. A text field sends its whole text at every
-keystroke. Hence every number input holds a float (viser casts what arrives to the type of the
-input's value: an int input would turn 2.5 into 2 before anyone could say so) and an int's box
-takes one decimal, so that :func:`read_input` sees 2.5 and says it used 2.
+What the browser sends (viser 1.1.1, measured in headless chromium): a slider's number box is a
+Mantine NumberInput that sends a number at every keystroke, out of range included, drops
+letters ("1e3" arrives as 1 then 13) and sends nothing for an empty or letters-only box, nor on
+Enter; leaving it clamps a number out of range to the range. It keeps at most the slider's
+``precision`` decimals (viser derives it from the step: 12.7 typed into a 1-degree slider would
+arrive as 127), so every box here takes :data:`BOX_DECIMALS`. :mod:`app.ui.box_typing` tells its
+keystrokes from the track's moves. A text field sends its whole text at every keystroke, and
+is read once the typing stops (scientific notation included). Every number input holds a float
+(viser casts what arrives to the type of the input's value: an int input would turn 2.5 into 2
+before anyone could say so), so that :func:`read_input` sees 2.5 and says it used 2.
 """
 
 from __future__ import annotations
@@ -26,8 +30,10 @@ import numpy as np
 
 from app.core import geometry as geo
 from app.course.lesson import Param
+from app.ui.box_typing import box_text
 
 __all__ = [
+    "BOX_DECIMALS",
     "Reading",
     "add_param_input",
     "format_value",
@@ -38,6 +44,8 @@ __all__ = [
 ]
 
 MAX_SLIDER_STEPS = 2000  # beyond this many steps a text field is easier to use
+DECADES_RATIO = 1000.0  # a positive range whose high is this many times its low: a text field
+BOX_DECIMALS = 6  # decimals a slider's box takes (the rest of a typed number is dropped)
 SHOWN_CHARS = 32  # of a student's text quoted in a notice (one short line)
 
 
@@ -48,13 +56,26 @@ def param_label(param: Param) -> str:
 
 def _hint(param: Param) -> str:
     effect = "acts on the running loop" if param.live else "restarts the run"
-    return f"{param.help}. Range: {param.describe_range()}; {effect}."
+    hint = f"{param.help}. Range: {param.describe_range()}; {effect}."
+    if param.kind in ("float", "int") and not is_text_input(param):
+        return hint + (
+            " Typed in the box, a number is read whole once you stop typing; the box takes"
+            " digits, - and . only (no 1e3), and an empty box changes nothing."
+        )
+    if is_text_input(param):
+        return (
+            hint
+            + " Read once you stop typing"
+            + (" (1e-3 works)." if param.kind in ("float", "int") else ".")
+        )
+    return hint
 
 
 def _use_slider(param: Param) -> bool:
     span = (param.high - param.low) / param.step
     on_grid = abs(param.low / param.step - round(param.low / param.step)) < 1e-9
-    return span <= MAX_SLIDER_STEPS and on_grid
+    decades = param.low > 0 and param.high >= DECADES_RATIO * param.low
+    return span <= MAX_SLIDER_STEPS and on_grid and not decades
 
 
 def is_text_input(param: Param) -> bool:
@@ -107,7 +128,17 @@ def _quote(text: str) -> str:
 
 
 def _shown(number: float) -> str:
-    return f"{number:g}"
+    """A number as its box showed it (decimal), or short (``g``) when that is not exact."""
+    text = box_text(number)
+    return text if len(text) <= 12 and float(text) == number else f"{number:g}"
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def read_input(param: Param, raw: Any, current: Any) -> Reading:
@@ -157,13 +188,19 @@ def read_input(param: Param, raw: Any, current: Any) -> Reading:
         text = str(raw).strip()
         if not text:
             return Reading(None, f"{param.name}: the field is empty; {kept}")
-        parts = text.replace(";", ",").split(",")
+        parts = [part.strip() for part in text.replace(";", ",").split(",")]
+        bad = next((part for part in parts if not _is_number(part)), None)
+        if bad is not None:
+            what = _quote(bad) if len(parts) == 1 else f"{_quote(bad)} in {_quote(text)}"
+            return Reading(None, f"{param.name}: {what} is not a number; {kept}")
+        if len(parts) != 6:
+            count = f"{len(parts)} number" + ("" if len(parts) == 1 else "s")
+            why = f"is {count}, a pose is 6"
+            return Reading(None, f"{param.name}: {_quote(text)} {why}; {kept}")
         try:
             geo.parse_pose(text)
         except ValueError:
-            n = len(parts)
-            why = f"is {n} numbers, a pose is 6" if n != 6 else "is not 6 numbers"
-            return Reading(None, f"{param.name}: {_quote(text)} {why}; {kept}")
+            return Reading(None, f"{param.name}: {_quote(text)} is not finite; {kept}")
         return Reading(text)
     if param.kind == "choice":
         return Reading(param.choice_from_label(str(raw)))
@@ -180,8 +217,7 @@ def add_param_input(gui, param: Param, value: Any, on_change: Callable[[Param, A
         handle = gui.add_slider(
             label, min=low, max=high, step=step, initial_value=initial, hint=hint
         )
-        if param.kind == "int":
-            handle.precision = 1  # the box takes "2.5", which read_input rounds aloud
+        handle.precision = BOX_DECIMALS  # "12.7" must not arrive as 127, nor "2.5" as 25
     elif param.kind == "choice":
         options = [param.choice_label(v) for v in param.choice_values]
         handle = gui.add_dropdown(label, options=options, initial_value=initial, hint=hint)
