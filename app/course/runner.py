@@ -10,10 +10,19 @@ parameters through the lesson's ``configure``, the others (those that define the
 building a new run. A storm of slider events therefore coalesces to the latest value, and no
 callback ever runs the simulation.
 
-The worker ticks at the loop's sample period divided by ``speed`` (wall clock), and after a
-tick (at most ``max_fps`` times a second) or any change it hands a :class:`Snapshot` to the
-``sink``. Nothing here imports viser: the same runner serves a browser tab or a test. It
-drives any :class:`~app.course.lesson.LessonLoop`.
+The worker takes a sample every sample period divided by ``speed`` (wall clock), and after
+samples (at most ``max_fps`` times a second) or any change it hands a :class:`Snapshot` to the
+``sink``. A machine too slow for the speed asked gets as close to it as it can: a pass takes
+every sample due before it publishes a view (views, the snapshot and the sink, cost far more
+than a sample in most lessons), and while the schedule has lately been behind
+(``BEHIND_TIMES`` passes within ``BEHIND_MEMORY``: one stall of a busy machine does not count),
+views are rationed to ``VIEW_SHARE`` of the time (between ``MIN_VIEW_FPS`` and ``max_fps``):
+no view is drawn that the samples would have to wait for. The speed achieved (simulated over
+wall time, :class:`RateMeter`) is in the snapshot, whose status line says when it falls short
+of the speed asked. The guided steps' conditions are evaluated every ``STEP_CHECK_PERIOD`` of
+wall time, however many samples a pass takes.
+Nothing here imports viser: the same runner serves a browser tab or a test. It drives any
+:class:`~app.course.lesson.LessonLoop`.
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import Enum
@@ -33,6 +43,7 @@ __all__ = [
     "SPEEDS",
     "Control",
     "LessonRunner",
+    "RateMeter",
     "SetParams",
     "SetSpeed",
     "ShowStep",
@@ -44,6 +55,15 @@ log = logging.getLogger(__name__)
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # multiples of real time offered to the student
 STEP_CHECK_PERIOD = 0.25  # [s] how often the guided steps' conditions are evaluated
 MAX_CATCH_UP = 0.25  # [s] after a stall longer than this the schedule restarts from now
+VIEW_SHARE = 0.3  # behind schedule, views (snapshot + sink) take at most this share of time
+MIN_VIEW_FPS = 1.0  # [1/s] however slow a view is, at least this many are published
+BEHIND_MEMORY = 2.0  # [s] views are rationed while, within this much time, ...
+BEHIND_TIMES = 3  # ... this many passes ended behind schedule (one stall is not a slow machine)
+COST_SMOOTHING = 0.3  # weight of the latest publication in the smoothed cost of one
+RATE_WINDOW = 2.0  # [s] of wall time over which the achieved speed is measured
+RATE_MIN_SPAN = 1.0  # [s] the achieved speed is known once the window spans this much
+SLOW_BELOW = 0.85  # the status says "too slow" once the achieved speed is under this x asked
+FAST_AGAIN = 0.95  # ... and stops saying it once it is back over this x asked
 
 
 class Control(Enum):
@@ -101,23 +121,63 @@ class Snapshot:
     reverted: dict[str, Any] = field(default_factory=dict)  # params put back to these values
     params: dict[str, Any] = field(default_factory=dict)  # the values the loop uses
     inputs: dict[str, Any] = field(default_factory=dict)  # values the runner set: show them
+    achieved: float | None = None  # multiple of real time the run keeps (None: not measured)
+    too_slow: bool = False  # playing below the speed asked (see RateMeter, SLOW_BELOW)
 
     @property
     def converged(self) -> bool:
         return self.stop_reason == "converged"
 
     def status(self) -> str:
-        """One line: time, samples, the view's metric, and running / converged / the reason."""
+        """One line: time, samples, the view's metric, and running / converged / the reason;
+        a run that falls short of its speed says how fast it goes (nothing when it keeps up)."""
         if not self.animated:
             return self.view.metric
         if self.stop_reason is None:
             state = "running" if self.playing else "paused"
+            if self.playing and self.too_slow and self.achieved is not None:
+                asked = f"x{self.speed:g}"
+                state += (
+                    f" at x{self.achieved:.1f} of {asked} asked (this machine is too slow"
+                    f" for {asked})"
+                )
         elif self.converged:
             state = "converged"
         else:
             state = f"stopped: {self.stop_reason}"
         metric = f"{self.view.metric} · " if self.view.metric else ""
         return f"t = {self.t:.2f} s · sample {self.k} · {metric}{state}"
+
+
+class RateMeter:
+    """The speed a run keeps: simulated seconds per wall second over the last ``window`` [s].
+
+    :meth:`add` the wall time and the simulated time advanced so far at each pass;
+    :meth:`speed` is None until the kept points span ``min_span`` [s] of wall time.
+    :meth:`restart` when the run's pace changes (play, pause, speed, a new run).
+    """
+
+    def __init__(self, window: float = RATE_WINDOW, min_span: float = RATE_MIN_SPAN):
+        self.window = window
+        self.min_span = min_span
+        self.points: deque[tuple[float, float]] = deque()  # (wall [s], simulated [s])
+
+    def restart(self) -> None:
+        self.points.clear()
+
+    def add(self, wall: float, simulated: float) -> None:
+        points = self.points
+        points.append((wall, simulated))
+        while len(points) > 2 and wall - points[1][0] >= self.window:
+            points.popleft()  # the oldest kept spans the window: older points are not needed
+
+    def speed(self) -> float | None:
+        if len(self.points) < 2:
+            return None
+        (wall0, sim0), (wall1, sim1) = self.points[0], self.points[-1]
+        if wall1 - wall0 < self.min_span:
+            return None
+        return (sim1 - sim0) / (wall1 - wall0)
 
 
 class LessonRunner:
@@ -153,6 +213,10 @@ class LessonRunner:
         self._notice = ""
         self._reverted: dict[str, Any] = {}
         self._inputs: dict[str, Any] = {}  # values set by SetParams, for the inputs to show
+        self.rate = RateMeter()
+        self._simulated = 0.0  # [s] simulated time advanced while playing (for the meter)
+        self._too_slow = False
+        self._publish_cost = 0.0  # [s] a snapshot + the sink's wall time, smoothed
         self._new_run()
         self._thread = threading.Thread(
             target=self._work, name=f"vservo-runner-{lesson.id}", daemon=True
@@ -237,9 +301,10 @@ class LessonRunner:
 
     # --- the worker ----------------------------------------------------------------------
     def _work(self) -> None:
-        deadline = time.monotonic()
+        deadline = time.monotonic()  # [s] wall time at which the next sample is due
         last_publish = -1.0
         last_step_check = -1.0
+        behind: deque[float] = deque()  # [s] when passes ended behind schedule, lately
         self._publish()
         while True:
             with self._cv:
@@ -253,26 +318,76 @@ class LessonRunner:
                 pending, self._pending = self._pending, {}
                 commands, self._commands = self._commands, []
             changed = bool(pending or commands)
+            pace = (self.playing, self.speed, self.revision)
             ticks = self._apply(pending, commands)
-            now = time.monotonic()
-            if self.playing and not self.loop.stopped:
-                if now >= deadline:
-                    ticks += 1
-                    step = self.loop.settings.period / self.speed
-                    deadline = deadline + step if now - deadline < MAX_CATCH_UP else now + step
-            else:
-                deadline = now
+            pace_changed = pace != (self.playing, self.speed, self.revision)
+            if pace_changed:
+                self.rate.restart()  # the meter measures one pace only
             for _ in range(ticks):
                 with self.lock:
                     self._step()
+            now = time.monotonic()
+            longest_gap = self._rationed_interval()
+            if self.playing and not self.loop.stopped:
+                forgiven = now - deadline >= MAX_CATCH_UP and not pace_changed
+                if now - deadline >= MAX_CATCH_UP:
+                    deadline = now  # just played, or a stall: no burst to catch up
+                # Every sample due, until caught up or a command comes; views wait, but
+                # never longer than the rationed interval.
+                while now >= deadline and not self.loop.stopped:
+                    t_before = self.loop.t
+                    with self.lock:
+                        self._step()
+                    self._simulated += max(0.0, self.loop.t - t_before)
+                    ticks += 1
+                    deadline += self.loop.settings.period / self.speed
+                    now = time.monotonic()
+                    if now - last_publish >= longest_gap or self._pending or self._commands:
+                        break
+                if now - deadline >= MAX_CATCH_UP:
+                    deadline = now  # a machine too slow for the speed: its debt is forgiven
+                    forgiven = True
+                if forgiven or now >= deadline:  # views took time the samples needed
+                    behind.append(now)
+                self.rate.add(now, self._simulated)
+            else:
+                deadline = now
+                behind.clear()
             stopped_now = ticks > 0 and self.loop.stopped
+            if stopped_now:
+                self.rate.restart()
             due = ticks and (now - last_step_check >= STEP_CHECK_PERIOD or stopped_now)
             if due or changed:  # a change can do what a step asks, even while paused
                 changed |= self._check_step()
                 last_step_check = now
-            if changed or stopped_now or (ticks and now - last_publish >= 1.0 / self.max_fps):
+            changed |= self._judge_speed()
+            while behind and now - behind[0] > BEHIND_MEMORY:
+                behind.popleft()
+            interval = longest_gap if len(behind) >= BEHIND_TIMES else 1.0 / self.max_fps
+            if changed or stopped_now or (ticks and now - last_publish >= interval):
                 self._publish()
                 last_publish = now
+
+    def _rationed_interval(self) -> float:
+        """[s] between two views when the schedule is behind: long enough for views (the
+        snapshot and the sink) to take at most ``VIEW_SHARE`` of the time, at least
+        ``1 / max_fps``, at most ``1 / MIN_VIEW_FPS``."""
+        rationed = min(self._publish_cost / VIEW_SHARE, 1.0 / MIN_VIEW_FPS)
+        return max(1.0 / self.max_fps, rationed)
+
+    def _judge_speed(self) -> bool:
+        """Update whether the run falls short of the speed asked (with hysteresis, so that
+        the status does not flicker); True if that changed."""
+        achieved = self.rate.speed() if self.playing and not self.loop.stopped else None
+        if achieved is None:
+            slow = False
+        elif self._too_slow:
+            slow = achieved < FAST_AGAIN * self.speed
+        else:
+            slow = achieved < SLOW_BELOW * self.speed
+        changed = slow != self._too_slow
+        self._too_slow = slow
+        return changed
 
     def _step(self) -> None:
         """One tick; a lesson that raises stops its run with the reason, the thread goes on."""
@@ -381,6 +496,7 @@ class LessonRunner:
     def _publish(self) -> None:
         if self.sink is None:
             return
+        start = time.monotonic()
         try:
             snapshot = self.snapshot()
             self._reverted = {}
@@ -388,6 +504,8 @@ class LessonRunner:
             self.sink(snapshot)
         except Exception:  # a view that fails must not stop the loop
             log.exception("publishing a snapshot of %s failed", self.lesson.id)
+        cost = time.monotonic() - start
+        self._publish_cost += COST_SMOOTHING * (cost - self._publish_cost)
 
     # --- snapshots -----------------------------------------------------------------------
     def snapshot(self) -> Snapshot:
@@ -410,4 +528,6 @@ class LessonRunner:
             reverted=dict(self._reverted),
             params=dict(self.params),
             inputs=dict(self._inputs),
+            achieved=self.rate.speed() if self.playing else None,
+            too_slow=self._too_slow and self.playing,
         )

@@ -51,6 +51,7 @@ class TargetRenderer:
         texture_px: int = 512,
     ):
         self.intrinsics = intrinsics
+        self._wall: np.ndarray | None = None  # the empty image, see _background
         self.points_target = np.asarray(points_target, dtype=float).reshape(-1, 3)
         extent = float(np.abs(self.points_target[:, :2]).max())
         self.plane_side_m = plane_side_m or 3.0 * extent  # the plane extends past the dots
@@ -83,6 +84,15 @@ class TargetRenderer:
             cv2.circle(tex, centre, radius * SUB, (20, 20, 20), -1, cv2.LINE_AA, SHIFT)
         return tex
 
+    def _background(self, w: int, h: int) -> np.ndarray:
+        """The empty image (the wall), made once per size: copying it costs 0.1 ms where
+        filling a new image with a colour costs 3 ms."""
+        wall = self._wall
+        if wall is None or wall.shape[:2] != (h, w):
+            wall = self._wall = np.empty((h, w, 3), np.uint8)
+            wall[:] = BACKGROUND
+        return wall
+
     def render(
         self,
         T_cam_target: np.ndarray,
@@ -95,8 +105,7 @@ class TargetRenderer:
         ``sensor_noise`` is the std of Gaussian intensity noise [grey levels].
         """
         w, h = self.intrinsics.resolution_px
-        image = np.empty((h, w, 3), np.uint8)
-        image[:] = BACKGROUND
+        image = self._background(w, h).copy()
         corners_cam = self.corners_target @ T_cam_target[:3, :3].T + T_cam_target[:3, 3]
         visible = bool(np.all(corners_cam[:, 2] > 1e-3))
         if visible:

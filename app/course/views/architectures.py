@@ -23,13 +23,15 @@ from app.course.view import (
     CameraView,
     Frame,
     ImagePanel,
+    ImageTrail,
     Plot,
     PointSet,
     Polyline,
     TexturedPlane,
     View,
 )
-from app.course.views.architectures_camera import fixed_camera_image
+from app.course.views.architectures_camera import draw_fixed_camera, fixed_camera_marks
+from app.course.views.trails import feature_trails, under_marks
 from app.imaging.annotate import draw_text
 from app.imaging.notices import image_file_rgb, notice_image
 from app.imaging.palette import (
@@ -42,7 +44,8 @@ from app.imaging.palette import (
     NOTICE_PAPER,
     bgr,
 )
-from app.imaging.render import Overlay, TargetRenderer
+from app.imaging.render import TRAIL, Overlay
+from app.imaging.target_layers import LayeredTargetRenderer, TargetLayer
 from app.robot.joint_servo import overshoot, sampled_equivalent, step_response
 from app.sim.architectures import (
     ArchitectureRun,
@@ -89,7 +92,33 @@ CAPTIONS = {
     "camera": "what the camera sees",
 }
 PLOT_POINTS = 1500  # joint-rate plots are decimated to about this many points
+TRAIL_RGB = TRAIL[::-1]  # the trails in the camera images
+HAND_CAMERA_SAMPLES = 200  # [camera samples] of the features' paths the hand camera draws
 NO_CAMERA_PX = (320, 240)  # (w, h) of the camera panel of the joint-step task
+
+
+_PERIOD_LIMITS: dict[tuple, float] = {}  # direct_period_limit's answers, by its inputs' values
+_PERIOD_LIMITS_KEPT = 256  # answers kept (a slider storm makes a few hundred at most)
+
+
+def _period_limit(plant, gains, scale: float, gain: float) -> float:
+    """:func:`~app.sim.architectures.direct_period_limit`, remembered by the values it reads
+    (the joints' inertia, damping and gains, the scale and K): the readout asks it at every
+    view, and its bisection costs about 60 x 7 eigenvalue problems (40 ms)."""
+    key = (
+        np.asarray(plant.inertia, dtype=float).tobytes(),
+        np.asarray(plant.damping, dtype=float).tobytes(),
+        np.asarray(gains.kp, dtype=float).tobytes(),
+        np.asarray(gains.kd, dtype=float).tobytes(),
+        float(scale),
+        float(gain),
+    )
+    limit = _PERIOD_LIMITS.get(key)
+    if limit is None:
+        if len(_PERIOD_LIMITS) >= _PERIOD_LIMITS_KEPT:
+            _PERIOD_LIMITS.clear()
+        limit = _PERIOD_LIMITS[key] = direct_period_limit(plant, gains, scale, gain)
+    return limit
 
 
 @functools.cache
@@ -138,7 +167,7 @@ class ArchitectureView:
     keeps the image task's renderer between two views."""
 
     def __init__(self):
-        self.renderer: TargetRenderer | None = None
+        self.renderer: LayeredTargetRenderer | None = None
 
     def __call__(self, loop: ArchitectureRun | JointStepLoop) -> View:
         key = current_diagram(params_of(loop))
@@ -152,7 +181,7 @@ class ArchitectureView:
         if isinstance(run.task, ImageTask):
             if self.renderer is None:
                 cam = run.task.scene.camera.intrinsics
-                self.renderer = TargetRenderer(cam, run.task.scene.points_target)
+                self.renderer = LayeredTargetRenderer(cam, run.task.scene.points_target)
             return _ibvs_view(self.renderer, run, panels, frames)
         return _point_view(run, panels, frames)
 
@@ -229,7 +258,7 @@ def _common_readout(run: ArchitectureRun) -> str:
     ]
     if run.structure == Structure.DIRECT:
         rho = direct_spectral_radius(run.plant, gains, s.direct_gain_scale, s.gain, s.period)
-        limit = direct_period_limit(run.plant, gains, s.direct_gain_scale, s.gain)
+        limit = _period_limit(run.plant, gains, s.direct_gain_scale, s.gain)
         verdict = "stable" if rho < 1.0 else "**unstable**"
         bound = f"T < {1e3 * limit:.1f} ms ({1.0 / limit:.1f} Hz)" if limit > 0 else "none"
         lines.append(
@@ -257,7 +286,25 @@ def _now(run: ArchitectureRun) -> tuple[float, float]:
     return measured.norm, measured.true_error_mm
 
 
-def _ibvs_view(renderer: TargetRenderer, run: ArchitectureRun, panels, frames) -> View:
+def _hand_camera_image(
+    renderer: LayeredTargetRenderer,
+    layer: TargetLayer,
+    overlay: Overlay,
+    under: tuple[ImageTrail, ...],
+) -> np.ndarray:
+    """The hand camera's image (RGB): the target, ``under`` (a previous run's trails), the
+    marks and the caption."""
+    bgr_image = renderer.with_marks(layer, overlay, under_marks(under))
+    draw_text(bgr_image, "hand camera (eye-in-hand)", (10, bgr_image.shape[0] - 14),
+              bgr(CAPTION_ON_DARK), 0.55)  # fmt: skip
+    return np.ascontiguousarray(bgr_image[:, :, ::-1])
+
+
+def _fixed_camera_image(marks, under: tuple[ImageTrail, ...]) -> np.ndarray:
+    return draw_fixed_camera(marks, under_marks(under))
+
+
+def _ibvs_view(renderer: LayeredTargetRenderer, run: ArchitectureRun, panels, frames) -> View:
     task: ImageTask = run.task
     scene = task.scene
     arm = run.arm
@@ -266,13 +313,19 @@ def _ibvs_view(renderer: TargetRenderer, run: ArchitectureRun, panels, frames) -
     obs = scene.observe()
     desired = task.controller.desired_px
     failed = run.stopped and not run.converged
-    trails = np.array(rows["features_px"][-200:]).reshape(-1, 4, 2)
+    trails = np.array(rows["features_px"][-HAND_CAMERA_SAMPLES:]).reshape(-1, 4, 2)
     overlay = Overlay(obs.projection.px, desired, trails, run.stop_reason if failed else "")
-    bgr_image = renderer.render(obs.T_cam_target, overlay)
-    draw_text(bgr_image, "hand camera (eye-in-hand)", (10, bgr_image.shape[0] - 14),
-              bgr(CAPTION_ON_DARK), 0.55)  # fmt: skip
-    image = bgr_image[:, :, ::-1]
-    panels.append(ImagePanel("camera", np.ascontiguousarray(image), CAPTIONS["camera"]))
+    layer = renderer.target_layer(obs.T_cam_target)
+    image = _hand_camera_image(renderer, layer, overlay, ())
+    panels.append(
+        ImagePanel(
+            "camera",
+            image,
+            CAPTIONS["camera"],
+            trails=feature_trails(trails, TRAIL_RGB),
+            ghosted=functools.partial(_hand_camera_image, renderer, layer, overlay),
+        )
+    )
     T_world_cam = arm.T_world_cam()
     goal = scene.T_world_cam_goal()
     texture = np.ascontiguousarray(renderer.texture[:, :, ::-1])
@@ -292,7 +345,7 @@ def _ibvs_view(renderer: TargetRenderer, run: ArchitectureRun, panels, frames) -
                 "target points", geo.transform_points(scene.T_world_target, scene.points_target)
             )
         ],
-        lines=[Polyline("camera path", path, CURRENT)],
+        lines=[Polyline("camera path", path, CURRENT, trail=True)],
         planes=[
             TexturedPlane("target plane", scene.T_world_target, texture, renderer.plane_side_m)
         ],
@@ -317,8 +370,17 @@ def _point_view(run: ArchitectureRun, panels, frames) -> View:
     task: PointTask = run.task
     arm = run.arm
     intr = task.camera.intrinsics
-    image = fixed_camera_image(run)
-    panels.append(ImagePanel("camera", image, CAPTIONS["camera"]))
+    marks = fixed_camera_marks(run)
+    image = draw_fixed_camera(marks)
+    panels.append(
+        ImagePanel(
+            "camera",
+            image,
+            CAPTIONS["camera"],
+            trails=(ImageTrail(marks.trail_px, TRAIL_RGB),) if len(marks.trail_px) > 1 else (),
+            ghosted=functools.partial(_fixed_camera_image, marks),
+        )
+    )
     rows = run.rows
     t = np.asarray(rows["t"])
     err = np.asarray(rows["error"])
@@ -351,7 +413,7 @@ def _point_view(run: ArchitectureRun, panels, frames) -> View:
         frames=frames,
         cameras=cameras,
         points=points,
-        lines=[Polyline("tool path", path, CURRENT)],
+        lines=[Polyline("tool path", path, CURRENT, trail=True)],
         arm_q=arm.q.copy(),
         images=panels,
         plots=[
