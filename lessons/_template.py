@@ -10,10 +10,13 @@ Copy it to start a lesson; the leading underscore is all that hides this file fr
    app/sim/stages/, never a new loop. Machinery (a law, an estimator, drawing) goes to app/;
    no cv2 and no viser here. Past ~400 lines the lesson becomes a package: ``__init__.py``
    (LESSON), ``content.py``, ``checks.py``, ``view.py``.
-4. Give each check a test that breaks what it relies on and asserts that it FAILS, in
+4. Give every guided step its ``setup`` (the values its text assumes; ``{}``: the defaults)
+   and its ``tries`` (the values its "try this" sets): tests/test_walk_steps*.py walk every
+   lesson's steps in order through the runner, set-up then tries, and each must tick.
+5. Give each check a test that breaks what it relies on and asserts that it FAILS, in
    tests/test_check_failures_<section>.py: ``check_fails(LESSON, "check-name", "sub-claim")``
    (tests/test_checks_can_fail.py holds every check to one).
-5. ``vservo run ID --out run.npz``, ``vservo check ID``, ``vservo serve --lesson ID``.
+6. ``vservo run ID --out run.npz``, ``vservo check ID``, ``vservo serve --lesson ID``.
 """
 
 from __future__ import annotations
@@ -116,6 +119,8 @@ STEPS = (
         "log-scale error plot.",
         "Press Play and let the run converge; then double the gain and play again.",
         lambda loop, p: loop.converged,
+        setup={},
+        tries={},
     ),
     Step(
         "Delay bends the line",
@@ -123,6 +128,8 @@ STEPS = (
         "e_{k-d}. The error no longer falls by one factor; it overshoots.",
         "Set delay_frames = 3 and gain = 6 (K T = 0.24) and play: the error rises on the way.",
         _delay_overshoots,
+        setup={},
+        tries={"delay_frames": 3, "gain": 6.0},
     ),
 )
 

@@ -27,13 +27,20 @@ JOINTS = tuple(f"q{i + 1}" for i in range(7))
 X_0C, X_0E, X_EC = (f"<sup>{a}</sup>x<sub>{b}</sub>" for a, b in ("0c", "0e", "ec"))  # as HTML
 
 
+# The lesson starts from the Panda's home with the flange turned 30 deg back (q7 = 15 deg):
+# at home (q7 = 45) the hand is at pitch -90 deg, the case where r = [.., roll, pitch, yaw]
+# is not unique, which step 4 shows on purpose (its set-up) and no earlier step explains.
+START_DEG = {"q7": 15.0}
+DEGENERATE_DEG = {"q7": 45.0}  # the home pose: the hand at pitch -90 deg
+
+
 def _joint_params() -> tuple[Param, ...]:
     arm = PandaArm()
     out = []
     for i, name in enumerate(JOINTS):
         low = math.ceil(math.degrees(arm.lower[i]))  # whole degrees inside the limits
         high = math.floor(math.degrees(arm.upper[i]))
-        home = round(math.degrees(PANDA_HOME_Q[i]))
+        home = START_DEG.get(name, round(math.degrees(PANDA_HOME_Q[i])))
         out.append(Param.float(name, float(home), low=low, high=high, step=1.0, unit="deg",
                                help=f"angle of joint {i + 1}",
                                group="arm joints (they move e and c)"))  # fmt: skip
@@ -89,28 +96,42 @@ def _poses(loop: SceneLoop) -> dict[str, np.ndarray]:
     p = loop.params
     arm: PandaArm = loop.state["arm"]
     arm.set_q(np.radians([p[j] for j in JOINTS]))
-    rpy = np.radians([p["target_roll"], p["target_pitch"], p["target_yaw"]])
-    T_0_t = geo.make_pose(geo.rpy_to_rotation(*rpy), [p["target_x"], p["target_y"], p["target_z"]])
     return {"0": np.eye(4), "e": arm.T_world_ee().copy(), "c": arm.T_world_cam().copy(),
-            "t": T_0_t}  # fmt: skip
+            "t": target_pose(p)}  # fmt: skip
+
+
+def target_pose(p) -> np.ndarray:
+    """^0x_t of the parameters ``p``."""
+    rpy = np.radians([p["target_roll"], p["target_pitch"], p["target_yaw"]])
+    return geo.make_pose(geo.rpy_to_rotation(*rpy), [p["target_x"], p["target_y"], p["target_z"]])
+
+
+def _coordinates(poses: dict[str, np.ndarray], P_t: np.ndarray) -> dict[str, np.ndarray]:
+    """^fP = (^0x_f)^-1 (^0x_t (^tP)) (eq 1) for every frame f of ``poses``."""
+    P_0 = geo.transform_points(poses["t"], P_t[None])[0]
+    return {f: geo.transform_points(geo.inverse(T), P_0[None])[0] for f, T in poses.items()}
 
 
 def point_coordinates(loop: SceneLoop) -> dict[str, np.ndarray]:
-    """P in every frame: ^tP from the sliders, then ^fP = (^0x_f)^-1 (^0x_t (^tP)) (eq 1)."""
-    poses = _poses(loop)
-    P_t = np.array([loop.params["P_x"], loop.params["P_y"], loop.params["P_z"]])
-    P_0 = geo.transform_points(poses["t"], P_t[None])[0]
-    return {f: geo.transform_points(geo.inverse(T), P_0[None])[0] for f, T in poses.items()}
+    """P in every frame: ^tP from the sliders, then ^fP by (1)."""
+    return _coordinates(_poses(loop), np.array([loop.params[n] for n in ("P_x", "P_y", "P_z")]))
 
 
 def _fmt(v) -> str:
     return " ".join(f"{x:+.3f}" for x in v)
 
 
-def _readout(poses, coords) -> str:
+def composed_camera(poses) -> tuple[np.ndarray, np.ndarray, float]:
+    """^0x_c by (7)-(8) from ^0x_e and ^ex_c: (R, t [m], its largest difference from the
+    camera's pose by the arm's kinematics)."""
     T_e_c = geo.inverse(poses["e"]) @ poses["c"]
     R, t = geo.compose_rt(poses["e"][:3, :3], poses["e"][:3, 3], T_e_c[:3, :3], T_e_c[:3, 3])
-    gap_78 = max(np.abs(R - poses["c"][:3, :3]).max(), np.abs(t - poses["c"][:3, 3]).max())
+    gap = max(np.abs(R - poses["c"][:3, :3]).max(), np.abs(t - poses["c"][:3, 3]).max())
+    return R, t, float(gap)
+
+
+def _readout(poses, coords) -> str:
+    _, t, gap_78 = composed_camera(poses)
     r = geo.pose_to_vector(poses["e"])
     back = np.abs(geo.pose_from_vector(r) - poses["e"]).max()
     names = {"t": "t (target)", "c": "c (camera)", "e": "e (end-effector)", "0": "0 (base)"}
@@ -176,7 +197,38 @@ def configure(loop: SceneLoop, params) -> None:
 
 # --- guided steps ----------------------------------------------------------------------------
 def _moved(p, name: str) -> bool:
-    return p[name] != next(q.default for q in PARAMS if q.name == name)
+    return p[name] != _default(name)
+
+
+def _default(name: str) -> float:
+    return next(q.default for q in PARAMS if q.name == name)
+
+
+def _locked_turn_is_still(p) -> bool:
+    """Step 4's claim: at pitch 90 deg, roll and yaw raised alike (both moved) leave ^0R_t as
+    it is with the default roll and yaw."""
+    before = target_pose({**p, "target_roll": _default("target_roll"),
+                          "target_yaw": _default("target_yaw")})  # fmt: skip
+    return (
+        p["target_pitch"] == 90.0
+        and _moved(p, "target_roll")
+        and np.abs(target_pose(p) - before).max() < 1e-9
+    )
+
+
+def _only_t_row_stays(loop: SceneLoop, p) -> bool:
+    """Step 5's claim: with the target moved, ^tP is the sliders' P, and every other frame's
+    coordinates of P differ from those with the target at its default place."""
+    poses = _poses(loop)
+    P_t = np.array([p["P_x"], p["P_y"], p["P_z"]])
+    moved = _coordinates(poses, P_t)
+    at_default = _coordinates(
+        {**poses, "t": target_pose({**p, "target_x": _default("target_x")})}, P_t
+    )
+    return bool(
+        np.abs(moved["t"] - P_t).max() < 1e-12
+        and all(np.abs(moved[f] - at_default[f]).max() > 1e-3 for f in ("c", "e", "0"))
+    )
 
 
 STEPS = (
@@ -186,8 +238,11 @@ STEPS = (
         "(the world here), **e** the end-effector, **c** the camera riding on it, **t** the "
         "target. A pose <sup>x</sup>x<sub>y</sub> says where frame y is in frame x: a rotation "
         "<sup>x</sup>R<sub>y</sub> and the origin <sup>x</sup>t<sub>y</sub>.",
-        "In Parameters, move joint q1: e and c swing together about the base; t stays.",
+        "In Parameters, move joint q1 (to 30, say): e and c swing together about the base; "
+        "t stays.",
         lambda loop, p: _moved(p, "q1"),
+        setup={},
+        tries={"q1": 30.0},
     ),
     Step(
         "One point, four sets of coordinates",
@@ -196,9 +251,11 @@ STEPS = (
         "<sup>x</sup>t<sub>y</sub>. "
         "The table lists P in t, c, e and 0. The "
         "magenta arrows go from each frame's origin to P.",
-        "Move P_x: <sup>t</sup>P changes by exactly that much along t's x; the others change, "
-        "each along its own axes.",
+        "Move P_x (to 0.12, say): <sup>t</sup>P changes by exactly that much along t's x; the "
+        "others change, each along its own axes.",
         lambda loop, p: _moved(p, "P_x"),
+        setup={},
+        tries={"P_x": 0.12},
     ),
     Step(
         "Composition (7)-(8)",
@@ -208,18 +265,27 @@ STEPS = (
         "R<sub>0e</sub> t<sub>ec</sub> + t<sub>0e</sub> (8): the "
         "readout computes it that way and compares with the camera's pose from the arm's "
         "kinematics. The difference is at the level of rounding.",
-        "Move q4 and q6: the composed pose follows; the difference stays near 1e-16.",
-        lambda loop, p: _moved(p, "q4") and _moved(p, "q6"),
+        "Move q4 and q6 (to −120 and 160, say): the composed pose follows; the difference stays "
+        "near 1e-16.",
+        lambda loop, p: (
+            _moved(p, "q4") and _moved(p, "q6") and composed_camera(_poses(loop))[2] < 1e-14
+        ),
+        setup={},
+        tries={"q4": -120.0, "q6": 160.0},
     ),
     Step(
         "A pose as six numbers, r",
         "It is often convenient to write a pose as r = [x, y, z, roll, pitch, yaw]. This is a "
         "*local* parameterisation: at pitch = ±90° roll and yaw turn about the same axis and "
         "only their difference (or sum) is defined. r → pose always works; pose → r then picks "
-        "one r among many.",
-        "Set target_pitch to 90, then raise target_roll and target_yaw by the same amount: "
-        "the target does not turn (only yaw − roll counts there).",
-        lambda loop, p: abs(p["target_pitch"]) >= 89.0,
+        "one r among many. This step's set-up puts the hand there too: at the Panda's home "
+        "(q7 = 45) the readout's r of e has pitch −90°, and its roll and yaw are one pair of "
+        "all those with the same sum.",
+        "Set target_pitch to 90, then raise target_roll and target_yaw by the same amount "
+        "(both to −60, say): the target does not turn (only yaw − roll counts there).",
+        lambda loop, p: _locked_turn_is_still(p),
+        setup=DEGENERATE_DEG,
+        tries={"target_pitch": 90.0, "target_roll": -60.0, "target_yaw": -60.0},
     ),
     Step(
         "Inverses",
@@ -230,7 +296,9 @@ STEPS = (
         f"<sup>c</sup>P from <sup>0</sup>P: <sup>c</sup>P = ({X_0C})<sup>−1</sup>(<sup>0</sup>P).",
         "Move the target far away (target_x = 2): <sup>t</sup>P does not change, every other "
         "row does.",
-        lambda loop, p: p["target_x"] >= 1.9,
+        lambda loop, p: p["target_x"] >= 1.9 and _only_t_row_stays(loop, p),
+        setup={},
+        tries={"target_x": 2.0},
     ),
 )
 

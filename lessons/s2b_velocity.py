@@ -235,6 +235,29 @@ def _only(p, *names) -> bool:
     return {n for n in SCREW if p[n] != 0} == set(names)
 
 
+def _rose(loop: SceneLoop) -> bool:
+    """The chosen point is higher than at the start of the run."""
+    return len(loop.rows) > 1 and loop.rows[-1]["P_z"] > loop.rows[0]["P_z"]
+
+
+def _base_translation_m_s(loop: SceneLoop) -> float:
+    """|T| of the sliders' screw expressed in the base, now [m/s]."""
+    T = loop.state["device"].T_world_ee()
+    return float(np.linalg.norm(base_screw(loop.params, T)[:3]))
+
+
+PREDICTION_AGREES = 1e-3  # [fraction] the measured speed is within this of (14)'s
+
+
+def _prediction_agrees(loop: SceneLoop) -> bool:
+    """Step 5's claim: the last measured speed lies on the predicted one."""
+    if len(loop.rows) < 3:
+        return False
+    predicted = loop.rows[-1]["speed_predicted"]
+    measured = _measured_speeds(loop.rows[-2:], loop.settings.period)[-1]
+    return predicted > 0 and abs(measured - predicted) <= PREDICTION_AGREES * predicted
+
+
 STEPS = (
     Step(
         "A pure translation",
@@ -242,15 +265,19 @@ STEPS = (
         "every point of the hand moves alike: all arrows are the same.",
         "Set Tz = 0.05 (m/s) and press Play: the hand rises and every arrow points up, "
         "equally long.",
-        lambda loop, p: _only(p, "Tz") and loop.k > 5,
+        lambda loop, p: _only(p, "Tz") and loop.k > 5 and _rose(loop),
+        setup={},
+        tries={"Tz": 0.05},
     ),
     Step(
         "A rotation about the base origin, (9)-(12)",
         "In base coordinates the rotation acts about the base origin: Ṗ = Ω × P + T. A point "
         "far from the rotation axis moves faster; one on it does not move.",
-        "Reset, set Tz back to 0 and wz = 20 (deg/s), frame = base, and play: the hand circles "
+        "Set Tz back to 0 and wz = 20 (deg/s), frame = base, and play: the hand circles "
         "the base's z axis; the arrows are tangent to the circle and grow with the radius.",
         lambda loop, p: _only(p, "wz") and p["frame"] == ScrewFrame.BASE and loop.k > 5,
+        setup={},
+        tries={"Tz": 0.0, "wz": 20.0, "frame": "base"},
     ),
     Step(
         "The matrix A(P), (13)-(14)",
@@ -260,6 +287,8 @@ STEPS = (
         "Set point = camera and compare its A(P) with the fingertip's: the left half is the "
         "same identity, the right half is the point's own skew matrix.",
         lambda loop, p: p["point"] != HandPoint.FINGERTIP,
+        setup={},
+        tries={"point": "camera"},
     ),
     Step(
         "The same screw in another frame",
@@ -268,16 +297,30 @@ STEPS = (
         "translation: T = R ᵉT − R ᵉΩ × t (the screw transform of II-B).",
         "Set frame = end-effector with only wz = 20: the hand spins in place, and the readout "
         "shows a base-frame T that is not zero.",
-        lambda loop, p: p["frame"] == ScrewFrame.END_EFFECTOR and _only(p, "wz"),
+        lambda loop, p: (
+            p["frame"] == ScrewFrame.END_EFFECTOR
+            and _only(p, "wz")
+            and _base_translation_m_s(loop) > 1e-3
+        ),
+        setup={},
+        tries={"frame": "end-effector", "wz": 20.0},
     ),
     Step(
         "Predicted against measured",
         "The Plots tab compares the chosen point's speed predicted by (14) with the distance it "
         "actually moved per sample, divided by T. On the ideal device they agree to the "
         "curvature of the path; the Panda adds what its joint loop and limits do.",
-        "Set robot = ideal, a screw with both T and Ω, and watch the two curves lie on top of "
-        "each other.",
-        lambda loop, p: p["robot"] == Robot.IDEAL and loop.k > 10,
+        "Set robot = ideal, a screw with both T and Ω (Tx = 0.05 and wy = 10, say), and watch "
+        "the two curves lie on top of each other.",
+        lambda loop, p: (
+            p["robot"] == Robot.IDEAL
+            and loop.k > 10
+            and any(p[n] != 0 for n in SCREW[:3])
+            and any(p[n] != 0 for n in SCREW[3:])
+            and _prediction_agrees(loop)
+        ),
+        setup={},
+        tries={"robot": "ideal", "Tx": 0.05, "wy": 10.0},
     ),
 )
 

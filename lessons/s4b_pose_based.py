@@ -82,6 +82,17 @@ def _ee_deviation_mm(loop) -> float:
     return 1e3 * chord_deviation(PoseView.ee_path(loop))
 
 
+STILL_MM = 1.0  # step 2: with k2 = 0 the hand's origin stays within this of its start [mm]
+AT_BELIEVED_GOAL_MM = 1.0  # step 5: the hand ends this close to the believed goal ê* [mm]
+RESIDUAL_MM = 10.0  # step 7: the residual ECL leaves at a 10 % focal error is above this [mm]
+
+
+def _origin_moved_mm(loop) -> float:
+    """How far the end-effector's origin has gone from where the run started [mm]."""
+    path = PoseView.ee_path(loop)
+    return 1e3 * float(np.linalg.norm(path - path[0], axis=1).max())
+
+
 STEPS = (
     Step(
         "The target's pose from one image",
@@ -92,6 +103,8 @@ STEPS = (
         "camera it lies on the true target.",
         "Press play and read the estimated target pose in the readout.",
         lambda loop, p: loop.k > 10,
+        setup={},
+        tries={},
     ),
     Step(
         "The stationing pose and the error (32)",
@@ -102,7 +115,14 @@ STEPS = (
         "Set k2 = 0: the hand turns in place about k until θ = 0, its origin does not move "
         "and ‖t‖ stays. (With k1 = 0 instead it would slide to e\\* without turning, and the "
         "target would leave the image on the way.)",
-        lambda loop, p: p["k2"] == 0.0 and loop.k > 20 and _estimated(loop)[1] < 0.1,
+        lambda loop, p: (
+            p["k2"] == 0.0
+            and loop.k > 20
+            and _estimated(loop)[1] < 0.1
+            and _origin_moved_mm(loop) < STILL_MM
+        ),
+        setup={},
+        tries={"k2": 0.0},
     ),
     Step(
         "A straight line in 3D",
@@ -114,6 +134,8 @@ STEPS = (
         "strays from its chord: about 0.2 mm on the Panda (its joint loop integrates joint "
         "rates every 2 ms), micrometres with robot = ideal.",
         lambda loop, p: loop.converged and p["k1"] > 0 and _ee_deviation_mm(loop) < 0.5,
+        setup={},
+        tries={"k1": 1.0, "k2": 1.0},
     ),
     Step(
         "The image is not controlled",
@@ -123,6 +145,8 @@ STEPS = (
         "four dots in view from there (it retreats along the axis instead).",
         "Set start = a feature leaves the image and play.",
         lambda loop, p: "left the image" in (loop.stop_reason or ""),
+        setup={},
+        tries={"start": "a feature leaves the image"},
     ),
     Step(
         "Calibration errors move the end (EOL)",
@@ -136,7 +160,10 @@ STEPS = (
             and p["hand_eye_error_deg"] >= 1.0
             and loop.converged
             and _true_mm(loop) > 1.0
+            and abs(_true_mm(loop) - loop.goal_bias_mm()) < AT_BELIEVED_GOAL_MM
         ),
+        setup={},
+        tries={"hand_eye_error_deg": 2.0, "hand_eye_error_mm": 5.0},
     ),
     Step(
         "Observe the end-effector (ECL)",
@@ -152,17 +179,29 @@ STEPS = (
             and loop.converged
             and _true_mm(loop) < 0.6
         ),
+        setup={},
+        tries={"setup": "fixed ECL", "hand_eye_error_deg": 2.0},
     ),
     Step(
         "What ECL does not remove",
         "ECL cancels errors in *where the camera is*, not in *how it projects*. A wrong "
         "focal length scales the depths of both estimated poses, and the target (2.0 m away) "
         "and the marker (1.3 m) are scaled by different amounts: a residual stays, here about "
-        "a third of fixed EOL's (60 mm against 190 mm at 10 %). It would vanish only if the "
-        "marker at e\\* coincided with the target's dots, as the points of (24) do.",
+        "a third of fixed EOL's (60 mm against 190 mm at 10 %: the readout's distance of the "
+        "goal ê\\* from e\\*). It would vanish only if the marker at e\\* coincided with the "
+        "target's dots, as the points of (24) do. (On the Panda, fixed EOL does not even get "
+        "to its wrong goal: the way there passes near a singular posture, the arm stalls and "
+        "the run stops, saying so.)",
         "With setup = fixed ECL, set focal_error = 0.1 and compare the true error with "
         "fixed EOL at the same focal error.",
-        lambda loop, p: abs(p["focal_error"]) >= 0.05 and loop.converged,
+        lambda loop, p: (
+            p["setup"] == Setup.FIXED_ECL
+            and abs(p["focal_error"]) >= 0.05
+            and loop.converged
+            and _true_mm(loop) > RESIDUAL_MM
+        ),
+        setup={"setup": Setup.FIXED_ECL},
+        tries={"focal_error": 0.1},
     ),
     Step(
         "Noise in the pose estimate",
@@ -173,7 +212,9 @@ STEPS = (
         "previous pose; IPPE_SQUARE solves afresh and picks the better of two poses, which "
         "swap near a fronto-parallel view: the hand shakes about three times as much.",
         "Set noise_px = 0.5 and watch the error plots level off; then try pnp = IPPE_SQUARE.",
-        lambda loop, p: p["noise_px"] >= 0.2 and loop.k > 100,
+        lambda loop, p: p["noise_px"] >= 0.2 and loop.k > 100 and not loop.converged,
+        setup={},
+        tries={"noise_px": 0.5},
     ),
 )
 

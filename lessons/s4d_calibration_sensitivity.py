@@ -234,6 +234,25 @@ def _complete(loop) -> bool:
     return loop.stopped and "complete" in (loop.stop_reason or "")
 
 
+def _picture_as_said(loop) -> bool:
+    """Steps 1 and 3: PBVS EOL's final error grows with the error; ECL and IBVS stay under
+    FLAT_MM."""
+    curves = _curves(loop)
+    eol = np.asarray(curves["PBVS EOL"], dtype=float)
+    flat = [np.asarray(curves[n], dtype=float) for n in ("PBVS ECL", "IBVS")]
+    return bool(np.all(np.diff(eol) > 0) and all(np.nanmax(c) < FLAT_MM for c in flat))
+
+
+def _tripled(p) -> bool:
+    """Step 4's claim: at 0.1 deg the stereo error is (0.3 m / baseline) times the one with
+    the default 0.3 m baseline, within 5 %."""
+    distance = p["stereo_distance_m"]
+    narrow, _ = stereo_errors(distance, p["stereo_baseline_m"])
+    wide, _ = stereo_errors(distance, 0.3)
+    want = 0.3 / p["stereo_baseline_m"]
+    return abs(narrow[1] / wide[1] - want) < 0.05 * want
+
+
 STEPS = (
     Step(
         "One error, three laws",
@@ -242,7 +261,9 @@ STEPS = (
         "closed loop (a fixed camera that sees the hand too) and IBVS. The plot fills in as the "
         "runs arrive.",
         "Press Play and watch the three curves appear.",
-        lambda loop, p: _complete(loop),
+        lambda loop, p: _complete(loop) and _picture_as_said(loop),
+        setup={},
+        tries={},
     ),
     Step(
         "PBVS EOL pays for calibration",
@@ -251,6 +272,8 @@ STEPS = (
         "identity line.",
         "Read the table: the PBVS EOL column equals the error column.",
         None,
+        setup={},
+        tries={},
     ),
     Step(
         "ECL and IBVS do not",
@@ -259,15 +282,24 @@ STEPS = (
         "camera at the goal: when e = 0 the camera is at the goal, whatever we believe. Both stay "
         "at zero.",
         "Set error_kind = mount rotation and press Play again: the same picture.",
-        lambda loop, p: p["error_kind"] != ErrorKind.MOUNT_TRANSLATION and _complete(loop),
+        lambda loop, p: (
+            p["error_kind"] != ErrorKind.MOUNT_TRANSLATION
+            and _complete(loop)
+            and _picture_as_said(loop)
+        ),
+        setup={},
+        tries={"error_kind": "mount rotation"},
     ),
     Step(
         "Stereo amplifies orientation errors",
         "Two cameras find a point by crossing their rays (36). If one camera is believed turned "
         "by δ, its ray turns by δ, and where the rays cross moves along the depth by about "
         "z²δ/b: at 1.5 m with a 0.3 m baseline, five times what the same angle does to one ray.",
-        "Set stereo_baseline_m = 0.1: the error triples.",
-        lambda loop, p: p["stereo_baseline_m"] <= 0.15,
+        "Set stereo_baseline_m = 0.1: the error triples (at small angles, as z²δ/b says; at 1° "
+        "it grows 3.7 times, more than the first-order formula).",
+        lambda loop, p: p["stereo_baseline_m"] <= 0.15 and _tripled(p),
+        setup={},
+        tries={"stereo_baseline_m": 0.1},
     ),
 )
 

@@ -44,6 +44,15 @@ EQUATIONS = (
 # --- guided steps ------------------------------------------------------------------------
 
 
+STRAIGHT = 0.99  # image paths this straight (chord / length of the worst) count as straight
+AT_GOAL_MM = 1.0  # step 5: the run ends this close to the goal pose [mm]
+
+
+def _metrics(loop) -> dict:
+    """The run's metrics so far (its trace's)."""
+    return loop.trace().metrics()
+
+
 def _error_rose(loop) -> bool:
     e = loop.recorder.latest("error_norm")
     return e.size > 3 and bool(np.any(np.diff(e[1:]) > 0.5))
@@ -57,7 +66,9 @@ STEPS = (
         "features* f_d (hollow rings). The task is only this: make the current image (filled "
         "dots) equal the recorded one. No pose of the target is ever computed.",
         "Press play and watch the dots slide onto the rings.",
-        lambda loop, p: loop.k > 10,
+        lambda loop, p: loop.converged,
+        setup={},
+        tries={},
     ),
     Step(
         "The image Jacobian needs depth",
@@ -67,8 +78,13 @@ STEPS = (
         "Set depth = fixed and depth_value = 2 m: the run still converges (here in as many "
         "samples), but the dots no longer travel straight lines: with z too large the "
         "translation columns are too small, and the law turns the camera more than it should.",
-        lambda loop, p: p["depth"] == DepthIn.FIXED and loop.converged,
+        lambda loop, p: (
+            p["depth"] == DepthIn.FIXED
+            and loop.converged
+            and _metrics(loop)["image_straightness"] < STRAIGHT
+        ),
         setup={},
+        tries={"depth": "fixed", "depth_value": 2.0},
     ),
     Step(
         "The law (55) and the pseudo-inverse",
@@ -78,6 +94,7 @@ STEPS = (
         "Double the gain to 1.0 and compare the convergence time with the plot.",
         lambda loop, p: p["gain"] >= 1.0 and loop.converged,
         setup={},
+        tries={"gain": 1.0},
     ),
     Step(
         "Straight lines in the image",
@@ -89,9 +106,10 @@ STEPS = (
         lambda loop, p: (
             p["robot"] == Robot.IDEAL
             and loop.converged
-            and loop.trace().metrics().get("image_straightness", 0.0) > 0.99
+            and _metrics(loop).get("image_straightness", 0.0) > STRAIGHT
         ),
         setup={},
+        tries={"robot": "ideal"},
     ),
     Step(
         "Calibration errors do not matter at the goal",
@@ -109,8 +127,14 @@ STEPS = (
                 or p["estimated_camera"] != EstimatedCamera.ERROR_SLIDERS
             )
             and loop.converged
+            and _metrics(loop)["final_position_error_mm"] < AT_GOAL_MM
+            and (
+                p["estimated_camera"] != EstimatedCamera.ERROR_SLIDERS
+                or _metrics(loop)["image_straightness"] < STRAIGHT
+            )
         ),
         setup={},
+        tries={"focal_error": 0.2, "hand_eye_error_mm": 10.0, "hand_eye_error_deg": 5.0},
     ),
     Step(
         "Three Jacobians",
@@ -120,6 +144,7 @@ STEPS = (
         "Try jacobian = desired, then mean, and compare the trails.",
         lambda loop, p: p["jacobian"] != JacobianAt.CURRENT and loop.converged,
         setup={},
+        tries={"jacobian": "mean"},
     ),
     Step(
         "A half turn about the optical axis",
@@ -135,6 +160,7 @@ STEPS = (
             and float(loop.recorder.latest("depth").max()) > 2.0 * geo.parse_pose(p["start"])[2, 3]
         ),
         setup={},
+        tries={"robot": "ideal", "start": "0,0,0.75,0,0,180"},
     ),
     Step(
         "Delay and gain",
@@ -145,6 +171,7 @@ STEPS = (
         "delay_frames = 5 and gain 9 the loop is unstable.",
         lambda loop, p: p["delay_frames"] >= 2 and _error_rose(loop),
         setup={},
+        tries={"delay_frames": 3, "gain": 6.0},
     ),
 )
 

@@ -149,7 +149,11 @@ STEPS = (
         "fourth is at rounding level — **rank 3**.",
         "Press Play with features = all 4 and watch the point reach the red ring in both "
         "images (the 3D error falls below 0.1 mm).",
-        lambda loop, p: p["features"] == Features.ALL_4 and loop.converged,
+        lambda loop, p: (
+            p["features"] == Features.ALL_4 and loop.converged and _error_3d_m(loop) < TOLERANCE_M
+        ),
+        setup={},
+        tries={"features": "all 4"},
     ),
     Step(
         "The epipolar line",
@@ -159,14 +163,26 @@ STEPS = (
         "Set goal_z = 0.5 (m) and play (speed x0.25 to watch it): in camera 2 the green dot "
         "rides the blue line, which "
         "turns as the point moves; when the point arrives, the red ring sits on it too.",
-        lambda loop, p: abs(p["goal_z"] - 0.38) > 1e-9 and loop.k > 10,
+        lambda loop, p: (
+            abs(p["goal_z"] - 0.38) > 1e-9
+            and loop.converged
+            and np.abs(loop.recorder.rows["epipolar"]).max() < EPIPOLAR_ROUNDING
+        ),
+        setup={},
+        tries={"goal_z": 0.5},
     ),
     Step(
         "Drop one v",
         "Since v2 follows from u1, v1, u2, a 3x3 law on those three alone is square and "
         "invertible, and drives the point to the same goal.",
         "Set features = drop one v and play: the point converges as before.",
-        lambda loop, p: p["features"] == Features.DROP_ONE_V and loop.converged,
+        lambda loop, p: (
+            p["features"] == Features.DROP_ONE_V
+            and loop.converged
+            and _error_3d_m(loop) < TOLERANCE_M
+        ),
+        setup={},
+        tries={"features": "drop one v"},
     ),
     Step(
         "An arm holds the point",
@@ -177,6 +193,8 @@ STEPS = (
         "Set robot = panda (it resets the run) and play: the arm carries the point to the "
         "goal as the ideal device did.",
         lambda loop, p: p["robot"] == Robot.PANDA and loop.converged,
+        setup={},
+        tries={"robot": "panda"},
     ),
     Step(
         "Believed cameras",
@@ -188,7 +206,14 @@ STEPS = (
         "Open the calibration errors folder, set a 10 % focal error and a 3° camera rotation, "
         "then Reset and Play: the point still ends on S, while the triangulation is "
         "centimetres off.",
-        lambda loop, p: calibration_off(p) and loop.converged,
+        lambda loop, p: (
+            calibration_off(p)
+            and loop.converged
+            and _error_3d_m(loop) < TOLERANCE_M
+            and _triangulated_off_m(loop) > CENTIMETRES_M
+        ),
+        setup={},
+        tries={"focal_error_pct": 10.0, "camera_rotation_error_deg": 3.0},
     ),
     Step(
         "Delay and gain",
@@ -199,9 +224,26 @@ STEPS = (
         "Set delay_frames = 5 and gain = 4: the point overshoots the ring and swings back "
         "before it settles (the 3D error plot dips and rises). At gain = 8, past the bound, "
         "the first swing already throws the point out of the images.",
-        lambda loop, p: p["delay_frames"] >= 2 and _error_rose(loop),
+        lambda loop, p: p["delay_frames"] >= 2 and _error_rose(loop) and loop.converged,
+        setup={},
+        tries={"delay_frames": 5, "gain": 4.0},
     ),
 )
+
+
+EPIPOLAR_ROUNDING = 1e-12  # step 2: x2^T E x1 stays at rounding level along the run
+CENTIMETRES_M = 0.01  # step 5: the believed cameras triangulate the point this far off [m]
+
+
+def _error_3d_m(loop) -> float:
+    """|P - S| now [m]."""
+    return float(np.linalg.norm(loop.P - loop.goal))
+
+
+def _triangulated_off_m(loop) -> float:
+    """How far the believed cameras triangulate the point (36) from where it is [m]."""
+    px = [cam.measure(loop.P[None], 0.0, None) for cam in loop.rig.cameras]
+    return float(np.linalg.norm(triangulate_rig(loop.believed, px).points_a[0] - loop.P))
 
 
 def _error_rose(loop) -> bool:

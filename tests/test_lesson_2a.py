@@ -3,30 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from app.core import geometry as geo
 from lessons.s2a_transforms import LESSON, point_coordinates
-
-# What each step's "try this" asks, as parameter changes (in order).
-TRY_THIS = [
-    {"q1": 30.0},
-    {"P_x": 0.12},
-    {"q4": -120.0, "q6": 160.0},
-    {"target_pitch": 90.0, "target_roll": -60.0, "target_yaw": -60.0},
-    {"target_x": 2.0},
-]
-
-
-@pytest.mark.parametrize("index", range(len(LESSON.steps)))
-def test_each_step_is_done_by_its_try_this(index) -> None:
-    step = LESSON.steps[index]
-    params = LESSON.defaults()
-    loop = LESSON.build(params)
-    assert not step.done(loop, params), "a step must not be done before the student acts"
-    params = LESSON.resolve({**params, **TRY_THIS[index]})
-    LESSON.configure(loop, params)
-    assert step.done(loop, params)
 
 
 def test_at_pitch_90_equal_raises_of_roll_and_yaw_leave_the_target_still() -> None:
@@ -55,3 +34,23 @@ def test_the_view_shows_the_four_frames_P_and_the_camera_image() -> None:
     assert view.images[0].image_rgb.shape == (480, 640, 3)
     assert view.arm_q is not None and view.arm_q.shape == (7,)
     assert "(7)-(8)" in view.readout and "coordinates of P" in view.readout
+
+
+def _hand_rpy_deg(params) -> np.ndarray:
+    """The roll, pitch, yaw of ^0x_e as the readout prints them [deg]."""
+    readout = LESSON.build(params).view().readout
+    shown = readout.split("roll pitch yaw [", 1)[1].split("]", 1)[0]
+    return np.array([float(v) for v in shown.split()])
+
+
+def test_the_start_pose_is_not_the_degenerate_one_step_4_sets_that_up() -> None:
+    """Issue 12: the hand started at pitch -90 deg, where roll and yaw are not unique, before
+    step 4 explains that case. It starts at pitch -60 deg now; step 4's set-up (the Panda's
+    home, q7 = 45) puts it at -90, as the step's text says."""
+    start = _hand_rpy_deg(LESSON.defaults())
+    assert abs(abs(start[1]) - 90.0) >= 20.0, start
+    step4 = LESSON.steps[3]
+    assert "pitch −90°" in step4.text
+    assert _hand_rpy_deg(LESSON.resolve(step4.setup))[1] == -90.0
+    for step in LESSON.steps[:3]:  # the steps before it start where the lesson starts
+        assert abs(abs(_hand_rpy_deg(LESSON.resolve(step.setup))[1]) - 90.0) >= 20.0

@@ -3,24 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from lessons.s2b_velocity import LESSON
-
-TRY_THIS = [  # what each step asks, then how many samples to play
-    ({"Tz": 0.05}, 10),
-    ({"wz": 20.0, "frame": "base"}, 10),
-    ({"point": "camera"}, 0),
-    ({"frame": "end-effector", "wz": 20.0}, 0),
-    ({"robot": "ideal", "Tx": 0.05, "wy": 10.0}, 15),
-]
-
-
-@pytest.mark.parametrize("index", range(len(LESSON.steps)))
-def test_each_step_is_done_by_its_try_this(index, follow_try_this) -> None:
-    before, after, loop = follow_try_this(LESSON, index, *TRY_THIS[index])
-    assert not before, "done before the student acts"
-    assert after, f"not done after {loop.k} samples: {loop.stop_reason}"
 
 
 def test_pure_translation_moves_every_point_alike() -> None:

@@ -126,50 +126,6 @@ def test_bad_values_are_refused_with_the_range() -> None:
         LESSON.resolve({"data": "weak-perspective"})
 
 
-TRIES = {
-    "Three cameras, one box": {"distance_m": 1.5},
-    "A flat box is imaged exactly": {"depth_m": 0.0},
-    "Far away, orthography is good enough": {"depth_m": 0.4, "distance_m": 4.0},
-    "Fitting an affine camera by regression": {"distance_m": 1.0, "data": "orthographic"},
-    "The best linear approximation near P0": {
-        "data": "perspective",
-        "depth_m": 0.4,
-        "fit_at": -1.0,
-    },
-    "Affine sees where the box is, orthography does not": {
-        "fit_at": 0.0,
-        "offset_x_m": 0.5,
-        "offset_y_m": 0.0,
-    },
-    "A bigger calibration cube": {"patch_m": 0.4},
-}
-
-
-def test_guided_steps_are_reachable_in_order() -> None:
-    """A student who follows each "try this" in turn ticks every step; none is done before."""
-    assert set(TRIES) == {s.title for s in LESSON.steps}
-    params = LESSON.defaults()
-    loop = LESSON.build(params)
-    loop.step()
-    for step in LESSON.steps:
-        if step.done is not None:
-            assert not step.done(loop, params), f"{step.title}: done before trying"
-        params = LESSON.resolve({**params, **TRIES[step.title]})
-        LESSON.configure(loop, params)
-        loop.step()
-        if step.done is not None:
-            assert step.done(loop, params), step.title
-
-
-def test_each_step_also_works_from_the_defaults() -> None:
-    for step in LESSON.steps:
-        if step.done is None:
-            continue
-        params = LESSON.resolve(TRIES[step.title])
-        loop = LESSON.build(params).run()
-        assert step.done(loop, params), step.title
-
-
 def test_numbers_quoted_by_the_steps_are_the_lessons() -> None:
     def m(**over):
         return LESSON.run(**over).metrics()
@@ -187,3 +143,19 @@ def test_numbers_quoted_by_the_steps_are_the_lessons() -> None:
     assert round(start["affine_max_px"]) == 34 and round(big["affine_max_px"]) == 25
     assert start["affine_at_fit_px"] < 1.0 < big["affine_at_fit_px"]
     assert m(patch_m=1.0)["affine_rms_px"] > start["affine_rms_px"]  # "and is worse"
+
+
+def _at_p0_px(readout: str) -> float:
+    return float(readout.split("affine error at P0 ", 1)[1].split(" px", 1)[0])
+
+
+def test_the_readout_shows_the_error_at_p0_that_step_7_names() -> None:
+    """Issue 12: step 7 says the error at P0 rises from a fraction of a pixel to several
+    pixels; the readout shows it (the fitted affine camera against (16) at P0)."""
+    step7 = LESSON.steps[6]
+    assert "readout's affine error at P0" in step7.try_this
+    before = LESSON.run(**step7.setup)
+    after = LESSON.run(**step7.setup, **step7.tries)
+    shown = [_at_p0_px(loop.view().readout) for loop in (before, after)]
+    assert shown == [round(loop.metrics()["affine_at_fit_px"], 2) for loop in (before, after)]
+    assert shown[0] < 1.0 and shown[1] > 2.0

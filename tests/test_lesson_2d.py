@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from app.core import geometry as geo
 from app.course.lesson import ParamError, get_lesson
 from lessons.s2d_features.scene import shot, take
+from tests.walk_steps import uplot_draws_nothing
 
 LESSON = get_lesson("2d-features")
 
@@ -98,34 +101,6 @@ def test_bad_values_are_refused_with_the_range() -> None:
         LESSON.resolve({"supersample": 2.5})
 
 
-def test_guided_steps_are_reachable() -> None:
-    """Every step's condition becomes true by doing what its 'try this' says."""
-    tries = {
-        "Feature parameters are numbers from an image": {"z": 1.2},
-        "Points, distance and orientation": {"rx": 0.0, "ry": 0.0, "rz": 100.0},
-        "Area, centroid and second moments": {"rx": 50.0},
-        "A circle's image is an ellipse, off centre": {"z": 0.4, "rx": 50.0},
-        "Lines: rho and theta": {"rz": 45.0},
-        "Anti-aliasing sets the tolerance": {"supersample": 1},
-        "Noise": {"noise": 8.0},
-        "The feature vector f and the map F (19)": {"motion": "sweep"},
-    }
-    assert set(tries) == {s.title for s in LESSON.steps}
-    defaults = LESSON.defaults()
-    at_defaults = LESSON.build(defaults)
-    for _ in range(30):
-        at_defaults.step()
-    for step in LESSON.steps:
-        assert not step.done(at_defaults, defaults), f"{step.title}: done at the defaults"
-        params = _params(**tries[step.title])
-        loop = LESSON.build(params)
-        for _ in range(30):  # the Play button: 3 s of images
-            loop.step()
-            if step.done(loop, params):
-                break
-        assert step.done(loop, params), step.title
-
-
 def test_what_the_steps_promise_happens() -> None:
     """The numbers the steps point at: rz turns alpha12 by the same angle, keeps d12."""
     base = take(geo.pose_from_xyz_deg((0, 0, 0.6, 0, 0, 10)))
@@ -139,3 +114,44 @@ def test_what_the_steps_promise_happens() -> None:
     hough = [s.difference["line_hough"] for s in (base, turned)]
     fine = [s.difference["line"] for s in (base, turned)]
     assert min(hough) > max(fine)
+
+
+def test_the_plots_stay_drawn_when_a_parameter_is_lost() -> None:
+    """Issue 12: the 'measured - projected' plot went blank after motion = sweep. A parameter
+    not in the image is NaN, and uPlot (viser's client) blanks an auto-ranged chart whose
+    series starts with NaN; both plots now have a fixed range over the finite values."""
+    lost = {"z": 0.4, "rx": 50.0, "rz": 45.0, "supersample": 1, "noise": 8.0}  # P1 is lost
+    params = _params(**lost)
+    loop = LESSON.build(params)
+    for _ in range(3):
+        loop.step()
+    LESSON.configure(loop, _params(**lost, motion="sweep"))
+    for _ in range(10):
+        loop.step()
+    plots = loop.view().plots
+    first = dict((label, values) for label, values in plots[0].series)
+    assert np.isnan(first["P1 [px]"][0]) and np.isfinite(first["P1 [px]"][-1])
+    for plot in plots:
+        finite = np.concatenate([v[np.isfinite(v)] for _, v in plot.series])
+        low, high = plot.y_range
+        assert low == 0.0 and finite.max() <= high <= 2.0 * max(finite.max(), 1.0)
+        assert not uplot_draws_nothing(plot)
+    assert uplot_draws_nothing(dataclasses.replace(plots[0], y_range=None)), "the hazard"
+
+
+def test_step_8_ticks_on_the_sweep_it_asks_for_not_on_earlier_images() -> None:
+    """Its condition counted all images: switched to sweep after 20 still ones it ticked at
+    once. It asks for 20 images of the sweep, all within the tolerance."""
+    step = LESSON.steps[7]
+    params = LESSON.defaults()
+    loop = LESSON.build(params)
+    for _ in range(25):
+        loop.step()
+    params = LESSON.resolve({"motion": "sweep"})
+    LESSON.configure(loop, params)
+    loop.step()
+    assert not step.done(loop, params)
+    while not step.done(loop, params):
+        assert loop.k < 60, "the sweep's images should tick it"
+        loop.step()
+    assert sum(row["sweep"] for row in loop.rows) == 20

@@ -100,29 +100,6 @@ def test_bad_values_are_refused_with_the_range() -> None:
         LESSON.resolve(texts={"view": "3"})
 
 
-def test_guided_steps_are_reachable() -> None:
-    """Every step's condition comes true by doing what its 'try this' says, live."""
-    tries = {
-        "Eye-in-hand": ({}, 40),
-        "A fixed camera": ({"configuration": "fixed"}, 40),
-        "An agile camera": ({"configuration": "agile"}, 200),
-        "Intrinsic calibration": ({"arm": "intrinsic views"}, int(3.2 * (MOVE_S + HOLD_S) / 0.04)),
-        "Noise and the number of views": ({"noise_px": 1.0, "views": 25}, 1),
-        "Hand-eye calibration": ({"arm": "hand-eye stations"}, int(3.2 * (MOVE_S + HOLD_S) / 0.04)),
-        "Motions about one axis": ({"motion_set": "one axis"}, 1),
-        "Errors chain": ({"he_noise_px": 0.0, "noise_px": 2.0, "pnp_intrinsics": "true"}, 1),
-    }
-    assert set(tries) == {s.title for s in LESSON.steps}
-    for step in LESSON.steps:
-        changes, ticks = tries[step.title]
-        loop = LESSON.build(LESSON.defaults())
-        loop.step()
-        params = _live(loop, **changes)
-        for _ in range(ticks):
-            loop.step()
-        assert step.done is not None and step.done(loop, params), step.title
-
-
 def test_errors_chain_as_the_step_says() -> None:
     """Clean stations, noisy intrinsics: the calibrated PnP passes the error into e_x_c."""
     base = {"he_noise_px": 0.0, "noise_px": 2.0}

@@ -232,32 +232,6 @@ def test_headless_run_metrics() -> None:
     assert abs(m["final_true_error_mm"] - m["eol_offset_mm"]) <= m["final_error"]
 
 
-def test_guided_steps_are_reachable() -> None:
-    """Each step's condition becomes true by doing what its 'try this' says."""
-    tries = {
-        "Two questions, four structures": {"diagram": "fig5"},
-        "The joint servo": {"task": "joint-step", "joint_damping": 0.3},
-        "Dynamic look-and-move (Fig. 4)": {"task": "ibvs", "structure": "look-and-move"},
-        "Direct visual servo (Fig. 6)": {"structure": "direct"},
-        "How fast must the camera be?": {"structure": "direct", "camera_rate_hz": 100.0},
-        "Stable but slow": {
-            "structure": "direct", "camera_rate_hz": 25.0, "gain": 2.0,
-            "direct_gain_scale": 0.2,
-        },
-        "An error in 3D (Fig. 3)": {"task": "point", "structure": "look-and-move"},
-        "EOL: an error nobody sees": {"task": "point", "hand_eye_error_mm": 20.0},
-        "ECL: watch the tool": {"task": "point", "hand_eye_error_mm": 20.0, "endpoint": "ECL"},
-    }  # fmt: skip
-    assert set(tries) == {s.title for s in LESSON.steps}
-    untouched = LESSON.build(LESSON.defaults())
-    for step in LESSON.steps:
-        params = LESSON.resolve(tries[step.title])
-        loop = LESSON.build(params)
-        loop.run()
-        assert step.done is not None and step.done(loop, params), step.title
-        assert not step.done(untouched, LESSON.defaults()), f"{step.title}: done before trying"
-
-
 def test_a_run_is_deterministic() -> None:
     a = run_headless(task="ibvs", max_time_s=1.0)
     b = run_headless(task="ibvs", max_time_s=1.0)

@@ -9,6 +9,7 @@ from app.core import geometry as geo
 from app.course.lesson import ParamError, get_lesson
 from app.course.runs.pbvs import STARTS
 from app.robot.devices import T_EE_CAM_DEFAULT
+from app.sim.pose_loop import STALL_PROGRESS, STALL_SAMPLES
 
 LESSON = get_lesson("4b-pose-based")
 
@@ -96,29 +97,38 @@ def test_bad_values_are_refused_with_clear_messages() -> None:
     assert loop.view().images[0].image_rgb.shape == (480, 640, 3)
 
 
-def test_guided_steps_are_reachable() -> None:
-    """Every step's condition becomes true by doing what its 'try this' says."""
-    tries = {
-        "The target's pose from one image": {},
-        "The stationing pose and the error (32)": {"k2": 0.0, "max_steps": 200},
-        "A straight line in 3D": {},
-        "The image is not controlled": {"start": "a feature leaves the image"},
-        "Calibration errors move the end (EOL)": {"hand_eye_error_deg": 2.0,
-                                                  "hand_eye_error_mm": 5.0},
-        "Observe the end-effector (ECL)": {"setup": "fixed ECL", "hand_eye_error_deg": 2.0},
-        "What ECL does not remove": {"setup": "fixed ECL", "focal_error": 0.1},
-        "Noise in the pose estimate": {"noise_px": 0.5, "max_steps": 150},
-    }  # fmt: skip
-    assert set(tries) == {s.title for s in LESSON.steps}
-    for step in LESSON.steps:
-        params = LESSON.resolve(tries[step.title])
-        loop = LESSON.build(params)
-        loop.run()
-        assert step.done is not None and step.done(loop, params), step.title
-
-
 def test_the_csv_of_a_run_without_samples_can_be_downloaded() -> None:
     """The browser's Download before the first step (it used to fail on empty extra columns)."""
     loop = LESSON.build(LESSON.defaults())
     header = [line for line in loop.csv().splitlines() if not line.startswith("#")][0]
     assert header.startswith("t,") and "T_world_ee_33" in header and "velocity_ee_wz" in header
+
+
+def test_a_stalled_run_stops_and_says_why() -> None:
+    """Issue 12: fixed EOL at a 10 % focal error ran to max_steps with no reason while its
+    estimated error stood still. The biased goal takes the Panda near a singular posture; once
+    the arm has been held for STALL_SAMPLES samples while the error fell by less than
+    STALL_PROGRESS, the run stops and names the stall, what holds the arm and the bias."""
+    loop = LESSON.build(LESSON.resolve({"setup": "fixed EOL", "focal_error": 0.1}))
+    loop.run()
+    reason = loop.stop_reason
+    assert reason.startswith("stalled: for 25 samples the estimated error stayed at"), reason
+    assert "near a singular posture" in reason and "is 190 mm from e*" in reason
+    assert "the believed camera biases the pose estimate" in reason and "IV-B" in reason
+    assert loop.k < 300, "stopped on the rule, not at max_steps (1500)"
+    rows = loop.recorder.rows
+    assert all(rows["limited"][-STALL_SAMPLES:])
+    est = np.linalg.norm(np.asarray(rows["error_estimated"][-STALL_SAMPLES:])[:, :3], axis=1)
+    assert est[-1] >= (1 - STALL_PROGRESS) * est[0] and 1e3 * est[-1] > 10.0
+    assert "the goal the law drives to, ê\\*, is 189.8 mm from e\\*" in loop.view().readout
+
+
+def test_the_stall_rule_leaves_runs_that_progress_alone() -> None:
+    """A run that converges, one whose arm is free (ideal robot, the same biased goal) and a
+    noisy one that cannot meet its tolerance never stall."""
+    free_arm = {"setup": "fixed EOL", "focal_error": 0.1, "robot": "ideal"}
+    noisy = {"noise_px": 0.5, "max_steps": 300}
+    for over, end in (({}, "converged"), (free_arm, "converged"), (noisy, "max_steps (300)")):
+        loop = LESSON.build(LESSON.resolve(over))
+        loop.run()
+        assert loop.stop_reason.startswith(end), (over, loop.stop_reason)

@@ -17,21 +17,6 @@ from lessons.s4c_estimation.sample import frame, plate_run
 
 LESSON = get_lesson("4c-estimation")
 
-TRY_THIS = [  # what each step asks, then how many samples to play
-    ({}, 25),
-    ({"noise_px": 0.0}, 0),
-    ({"estimator": Estimator.PLANE}, 0),
-    ({"estimator": Estimator.PLANE, "distance_m": 3.0}, 25),
-    ({"estimator": Estimator.POINTS6}, 0),
-    ({"estimator": Estimator.POINTS6, "focal_error": 0.1}, 0),
-    ({"noise_px": 2.0}, 25),
-    ({"estimator": Estimator.EKF, "noise_px": 1.0}, 50),
-    ({"estimator": Estimator.EKF, "ekf_accel": 0.002, "ekf_angular_accel": 0.5}, 50),
-    ({"estimator": Estimator.EKF, "motion": PlateMotion.DRIFT}, 50),
-    ({"estimator": Estimator.STEREO_POINT}, 0),
-    ({"estimator": Estimator.STEREO_POSE, "rotation_error_deg": 0.5}, 0),
-]
-
 
 def _run(samples: int, **values):
     params = LESSON.resolve(values)
@@ -39,20 +24,6 @@ def _run(samples: int, **values):
     for _ in range(samples):
         loop.step()
     return loop, params
-
-
-def test_every_step_has_its_try_this() -> None:
-    assert len(TRY_THIS) == len(LESSON.steps)
-
-
-@pytest.mark.parametrize("index", range(len(LESSON.steps)))
-def test_each_step_is_done_by_its_try_this(index) -> None:
-    step = LESSON.steps[index]
-    defaults = LESSON.defaults()
-    assert not step.done(LESSON.build(defaults), defaults)
-    change, samples = TRY_THIS[index]
-    loop, params = _run(samples, **change)
-    assert step.done(loop, params)
 
 
 def test_heavy_smoothing_lags_and_loses_to_the_per_frame_estimate() -> None:

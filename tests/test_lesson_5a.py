@@ -82,28 +82,6 @@ def test_arrows_flip_with_the_motion_and_shrink_with_depth() -> None:
     assert not np.array_equal(view.field_image(near, 0), view.field_image(cam, 0))
 
 
-def test_guided_steps_are_reachable() -> None:
-    """Every step with a condition is satisfiable by following its own 'try this'."""
-    tries = {
-        "One point, twelve numbers": {"u_px": 560.0},
-        "Each column is a flow over the image": {"column": "Tz"},
-        "Translation needs depth": {"column": "all six", "z_m": 2.0},
-        "Who moves? The sign": {"motion": "camera"},
-        "Stacking points (48)": {"n_points": 3},
-    }
-    assert set(tries) == {s.title for s in LESSON.steps}
-    for step in LESSON.steps:
-        assert step.done is not None
-        defaults = LESSON.defaults()
-        loop = LESSON.build(defaults)
-        loop.run()
-        assert not step.done(loop, defaults), f"{step.title}: done before trying"
-        params = LESSON.resolve(tries[step.title])
-        LESSON.configure(loop, params)
-        loop.step()
-        assert step.done(loop, params), step.title
-
-
 def test_stacked_points_outside_the_image_are_shown_not_raised() -> None:
     params = LESSON.resolve({"u_px": 639.0, "v_px": 479.0, "z_m": 0.2, "n_points": 6})
     loop = LESSON.build(params)

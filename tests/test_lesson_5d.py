@@ -85,30 +85,6 @@ def test_delay_makes_the_loop_oscillate_then_diverge() -> None:
     )
 
 
-def test_guided_steps_are_reachable() -> None:
-    """Every step with a condition is satisfiable by following its own 'try this'."""
-    tries = {
-        "Teach by showing": {},
-        "The image Jacobian needs depth": {"depth": "fixed", "depth_value": 2.0},
-        "The law (55) and the pseudo-inverse": {"gain": 1.0},
-        "Straight lines in the image": {"robot": "ideal"},
-        "Calibration errors do not matter at the goal": {"focal_error": 0.2},
-        "Three Jacobians": {"jacobian": "mean"},
-        "A half turn about the optical axis": {"robot": "ideal", "start": "0,0,0.75,0,0,180"},
-        "Delay and gain": {"delay_frames": 3, "gain": 6.0, "robot": "ideal"},
-    }
-    assert set(tries) == {s.title for s in LESSON.steps}
-    defaults = LESSON.defaults()
-    played = LESSON.build(defaults)
-    played.run()  # pressing Play is all the first step asks; the others ask for more
-    assert [s.title for s in LESSON.steps if s.done(played, defaults)] == ["Teach by showing"]
-    for step in LESSON.steps:
-        params = LESSON.resolve(tries[step.title])
-        loop = LESSON.build(params)
-        loop.run()
-        assert step.done is not None and step.done(loop, params), step.title
-
-
 def test_bad_values_are_refused_with_the_range() -> None:
     with pytest.raises(ParamError, match="0 to 10 1/s"):
         LESSON.resolve(texts={"gain": "11"})

@@ -13,21 +13,6 @@ from lessons.s5e2_stereo_line.checks import _goal_points
 from lessons.s5e2_stereo_line.scene import TASKS, line_direction, make_rig
 
 TWO, FOUR, SIX = TASKS
-ERRORS = {"focal_error_pct": 10.0, "camera_rotation_error_deg": 3.0}
-TRY_THIS = [  # what each step asks, then how many samples to play
-    ({}, 400),
-    (ERRORS, 400),
-    ({"task": FOUR}, 400),
-    ({"task": SIX}, 400),
-    ({"line_tilt_deg": 0.0}, 400),
-]
-
-
-@pytest.mark.parametrize("index", range(len(LESSON.steps)))
-def test_each_step_is_done_by_its_try_this(index, follow_try_this) -> None:
-    before, after, loop = follow_try_this(LESSON, index, *TRY_THIS[index])
-    assert not before, "done before the student acts"
-    assert after, f"not done after {loop.k} samples: {loop.stop_reason}"
 
 
 def test_the_triple_product_is_the_signed_area_of_the_image_triangle() -> None:

@@ -21,22 +21,7 @@ from lessons.s5e1_stereo_point import (
     make_rig,
 )
 
-TRY_THIS = [  # what each step asks, then how many samples to play
-    ({"features": "all 4"}, 300),
-    ({"goal_z": 0.5}, 20),
-    ({"features": "drop one v"}, 300),
-    ({"robot": "panda"}, 300),
-    ({"focal_error_pct": 10.0, "camera_rotation_error_deg": 3.0}, 300),
-    ({"delay_frames": 5, "gain": 4.0}, 300),
-]
 GOAL = np.array([0.55, -0.08, 0.38])  # [m] the default goal
-
-
-@pytest.mark.parametrize("index", range(len(LESSON.steps)))
-def test_each_step_is_done_by_its_try_this(index, follow_try_this) -> None:
-    before, after, loop = follow_try_this(LESSON, index, *TRY_THIS[index])
-    assert not before, "done before the student acts"
-    assert after, f"not done after {loop.k} samples: {loop.stop_reason}"
 
 
 def test_the_goal_sits_on_the_epipolar_line_of_camera_1() -> None:

@@ -26,12 +26,40 @@ def _wait(condition, what: str, seconds: float = 30.0) -> None:
         time.sleep(0.01)
 
 
+def test_every_step_declares_its_set_up_and_its_tries() -> None:
+    """The issue asks each step to declare the settings it needs; its "try this" as data."""
+    lessons = all_lessons().values()
+    undeclared = [
+        f"{lesson.id} step {i + 1}"
+        for lesson in lessons
+        for i, step in enumerate(lesson.steps)
+        if step.setup is None or step.tries is None
+    ]
+    assert not undeclared
+    assert len(STEPS) == sum(len(lesson.steps) for lesson in lessons) >= 110
+
+
 @pytest.mark.parametrize(("lesson", "index"), STEPS)
 def test_every_set_up_is_a_valid_setting(lesson, index) -> None:
     step = lesson.steps[index]
     params = lesson.resolve(step.setup)  # a bad name or value raises ParamError here
     assert step.differences(lesson, params) == {}
     assert "this step's" in setup_line(lesson, index, params)
+    tried = step.tried(lesson)  # the tries on top of the set-up: valid values too
+    for name, value in step.tries.items():
+        assert tried[name] == lesson.param(name).validate(value)
+
+
+def test_what_the_try_this_changes_is_not_a_difference_from_the_set_up() -> None:
+    """After the try, the guide does not ask for the set-up back (5d step 2: depth = fixed)."""
+    lesson = get_lesson("5d-resolved-rate")
+    step = lesson.steps[1]
+    assert step.tries == {"depth": "fixed", "depth_value": 2.0}
+    tried = step.tried(lesson)
+    assert tried["depth"] == "fixed" and step.differences(lesson, tried) == {}
+    assert "this step's" in setup_line(lesson, 1, tried)
+    off = {**tried, "gain": 2.0}  # a value the step does not try is still one
+    assert step.differences(lesson, off) == {"gain": 0.5}
 
 
 def test_set_up_this_step_applies_it_and_starts_a_new_run() -> None:

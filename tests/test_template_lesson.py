@@ -27,6 +27,7 @@ from app.course.lesson import Lesson, LessonLoop, all_lessons
 from app.course.runner import LessonRunner
 from app.sim.trace import Trace, load
 from app.ui.server import Course
+from tests import walk_steps
 
 TEMPLATE = Path(__file__).resolve().parents[1] / "lessons" / "_template.py"
 COPY = "s9_my_lesson"  # the name a newcomer copies it to: no underscore, so it is found
@@ -110,11 +111,12 @@ def test_its_params_are_declared_by_keyword(lesson) -> None:
     assert jacobian.choice_from_label("desired") is JacobianAt.DESIRED
 
 
-def test_its_steps_tick_when_their_try_this_is_done(lesson, follow_try_this) -> None:
-    before, after, _ = follow_try_this(lesson, 0, {}, 400)
-    assert not before and after
-    before, after, loop = follow_try_this(lesson, 1, {"gain": 6.0, "delay_frames": 3}, 400)
-    assert not before and after and loop.converged
+def test_its_steps_tick_when_walked_as_a_student_does(lesson) -> None:
+    """Each step's set-up, then its tries, then Step presses in the runner: it ticks."""
+    runs = walk_steps.walk(lesson)
+    assert [run.done_at_setup for run in runs] == [False, False]
+    assert [run.ticked for run in runs] == [True, True], [run.stop_reason for run in runs]
+    assert runs[0].stop_reason == "converged"
 
 
 def test_its_check_passes(lesson) -> None:

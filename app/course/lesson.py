@@ -292,7 +292,10 @@ class Step:
     ``setup``: the parameter values the step's text assumes, on top of the lesson's defaults
     (None: whatever the student has set; ``{}``: the defaults). The guide offers to apply
     them ("Set up this step": the values, then a new run) and says when the settings in force
-    differ from them.
+    differ from them. ``tries``: the parameter values the "try this" asks the student to set,
+    on top of the set-up (``{}``: it asks for none, only to read, press Play or watch; None:
+    not declared). Set-up, then tries, then running the loop is what ticks the step (a test
+    walks every lesson that way); the tried parameters are not differences from the set-up.
     """
 
     title: str
@@ -300,14 +303,24 @@ class Step:
     try_this: str = ""
     done: Callable[[Any, Mapping[str, Any]], bool] | None = None
     setup: Mapping[str, Any] | None = None
+    tries: Mapping[str, Any] | None = None
 
     def differences(self, lesson: Lesson, params: Mapping[str, Any]) -> dict[str, Any]:
         """The parameters whose values in ``params`` are not this step's set-up, with the
-        set-up's value (empty without a set-up)."""
+        set-up's value (empty without a set-up); those the try-this sets do not count."""
         if self.setup is None:
             return {}
         wanted = lesson.resolve(self.setup)
-        return {name: value for name, value in wanted.items() if params.get(name) != value}
+        tried = set(self.tries or ())
+        return {
+            name: value
+            for name, value in wanted.items()
+            if name not in tried and params.get(name) != value
+        }
+
+    def tried(self, lesson: Lesson) -> dict[str, Any]:
+        """Every parameter's value once the set-up and then the try-this are applied."""
+        return lesson.resolve({**(self.setup or {}), **(self.tries or {})})
 
 
 @dataclass(frozen=True)

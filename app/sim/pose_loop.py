@@ -155,6 +155,11 @@ class PoseScene:
         return PoseObservation(T_world_cam, T_cam_target, T_cam_marker, target, marker)
 
 
+STALL_SAMPLES = 25  # [samples] a run whose arm has been held back this long (1 s at 25 Hz) ...
+STALL_PROGRESS = 0.01  # ... while its estimated error fell by less than this fraction: stalled
+BIASED_GOAL_MM = 1.0  # a believed goal this far from e* is worth naming [mm]
+
+
 @dataclass
 class PoseSettings:
     """What the controller believes and its gains; any field may change between two ticks."""
@@ -238,3 +243,75 @@ class PoseServoLoop(Pipeline):
     def true_error(self) -> np.ndarray:
         """The true ``e_x_e*`` now."""
         return self.law.true_error()
+
+    def believed_goal(self) -> np.ndarray | None:
+        """Where the law drives the end-effector, ê* = x_e o ᵉx̂_e* at the latest sample (the
+        true e* when the estimate is exact); None before the first sample."""
+        rows = self.recorder.rows
+        if not rows["error_estimated"]:
+            return None
+        w = np.asarray(rows["error_estimated"][-1])
+        E_hat = geo.make_pose(geo.angle_axis_to_rotation(w[3:]), w[:3])
+        return np.asarray(rows["T_world_ee"][-1]) @ E_hat
+
+    def goal_bias_mm(self) -> float:
+        """How far ê* is from the true e* [mm] (0 before the first sample)."""
+        goal = self.believed_goal()
+        if goal is None:
+            return 0.0
+        return 1e3 * float(np.linalg.norm(goal[:3, 3] - self.scene.T_world_ee_star()[:3, 3]))
+
+    def calibration_believed_wrong(self) -> bool:
+        """Whether the controller believes another camera than the true one (intrinsics or
+        mount): what biases its pose estimate."""
+        mount = self.pose.T_mount
+        return self.pose.intrinsics != self.scene.camera.intrinsics or (
+            mount is not None and not np.allclose(mount, self.scene.T_mount(), atol=1e-12)
+        )
+
+    def acted(self) -> None:
+        """After each sample: end a run that has stalled (:meth:`stall_reason`)."""
+        reason = self.stall_reason()
+        if reason is not None:
+            self._stop(reason)
+
+    def stall_reason(self) -> str | None:
+        """Why the run has stalled, or None: for the last STALL_SAMPLES samples the arm could
+        not realise the command (its joints at a velocity or position limit) and the
+        estimated error, in position or in rotation, stayed above its tolerance and fell by
+        less than STALL_PROGRESS. The reason names what holds the arm and where the law
+        drives it: PBVS goes to the goal its pose estimate gives, ê*, and a believed camera
+        that is not the true one biases that estimate (IV-B)."""
+        rows = self.recorder.rows
+        n = STALL_SAMPLES
+        held = rows["limited"][-n:]
+        if len(held) < n or not all(held):
+            return None
+        est = np.asarray(rows["error_estimated"][-n:])
+        mm = 1e3 * np.linalg.norm(est[:, :3], axis=1)
+        deg = np.degrees(np.linalg.norm(est[:, 3:], axis=1))
+        stuck_mm = mm[-1] > self.pose.tolerance_mm and mm[-1] >= (1 - STALL_PROGRESS) * mm[0]
+        stuck_deg = deg[-1] > self.pose.tolerance_deg and deg[-1] >= (1 - STALL_PROGRESS) * deg[0]
+        if not (stuck_mm or stuck_deg):
+            return None
+        reason = (
+            f"stalled: for {n} samples the estimated error stayed at {mm[-1]:.1f} mm, "
+            f"{deg[-1]:.2f}° while the arm could not follow the command"
+        )
+        device = self.scene.device
+        if hasattr(device, "joint_velocities"):
+            report = device.joint_velocities(np.asarray(rows["velocity_ee"][-1]), np.eye(4))[1]
+            reason += (
+                f" (its joint rates clipped at their limits; smallest singular value of its "
+                f"Jacobian {report.manipulability:.1e}"
+                + (": near a singular posture)" if report.manipulability < 1e-2 else ")")
+            )
+        bias = self.goal_bias_mm()
+        if bias > BIASED_GOAL_MM:
+            reason += f"; the goal it drives to, ê*, is {bias:.0f} mm from e*"
+            if self.calibration_believed_wrong():
+                reason += (
+                    ": the believed camera biases the pose estimate, and PBVS goes where the "
+                    "estimate says (IV-B: it is as accurate as its calibration)"
+                )
+        return reason

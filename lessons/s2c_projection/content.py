@@ -87,8 +87,10 @@ STEPS = (
         "projected; one scale s = λ/z̄ for all. The green panel is an **affine camera (18)** "
         "fitted to measurements. Red segments join each corner's model image to its true "
         "(perspective) image.",
-        "Drag distance_m and watch the three panels.",
+        "Drag distance_m (to 1.5, say) and watch the three panels.",
         None,
+        setup={},
+        tries={"distance_m": 1.5},
     ),
     Step(
         "A flat box is imaged exactly",
@@ -97,6 +99,8 @@ STEPS = (
         "(17) equals (16).",
         "Set depth_m = 0: the orthographic error drops to 0.000 px.",
         lambda loop, p: p["depth_m"] == 0.0 and setting_metrics(loop)["ortho_max_px"] < 1e-6,
+        setup={},
+        tries={"depth_m": 0.0},
     ),
     Step(
         "Far away, orthography is good enough",
@@ -110,6 +114,8 @@ STEPS = (
             and p["distance_m"] >= 4.0
             and setting_metrics(loop)["ortho_rms_px"] < 3.0
         ),
+        setup={},
+        tries={"depth_m": 0.4, "distance_m": 4.0},
     ),
     Step(
         "Fitting an affine camera by regression",
@@ -123,6 +129,8 @@ STEPS = (
         lambda loop, p: (
             p["data"] == DataCamera.ORTHOGRAPHIC and setting_metrics(loop)["fit_residual_px"] < 1e-9
         ),
+        setup={},
+        tries={"distance_m": 1.0, "data": "orthographic"},
     ),
     Step(
         "The best linear approximation near P0",
@@ -140,6 +148,8 @@ STEPS = (
             and setting_metrics(loop)["affine_front_rms_px"]
             < 0.5 * setting_metrics(loop)["affine_back_rms_px"]
         ),
+        setup={},
+        tries={"data": "perspective", "depth_m": 0.4, "fit_at": -1.0},
     ),
     Step(
         "Affine sees where the box is, orthography does not",
@@ -152,8 +162,10 @@ STEPS = (
         "only to 27 px.",
         lambda loop, p: (
             abs(p["offset_x_m"]) >= 0.45
-            and setting_metrics(loop)["affine_rms_px"] < 0.5 * setting_metrics(loop)["ortho_rms_px"]
+            and 3.0 * setting_metrics(loop)["affine_rms_px"] < setting_metrics(loop)["ortho_rms_px"]
         ),
+        setup={},
+        tries={"fit_at": 0.0, "offset_x_m": 0.5, "offset_y_m": 0.0},
     ),
     Step(
         "A bigger calibration cube",
@@ -163,14 +175,16 @@ STEPS = (
         "the cost of exactness at P0, as a calibration from points spread over the workspace "
         "does. (A cube much bigger than the box, patch_m = 1, fits points the box does not "
         "have, and is worse.)",
-        "Set patch_m = 0.4: the largest corner error drops by about a third (from 34 px to "
-        "25 px with the box where it started), while the error at P0 rises from a fraction of "
-        "a pixel to several pixels.",
+        "Set patch_m = 0.4: the largest corner error drops by about a quarter (from 34 px to "
+        "25 px with the box where it started), while the readout's affine error at P0 rises "
+        "from a fraction of a pixel to several pixels.",
         lambda loop, p: (
             p["patch_m"] >= 0.3
             and setting_metrics(loop)["affine_max_px"]
-            < 0.85 * setting_metrics(loop)["taylor_max_px"]
-            and setting_metrics(loop)["affine_at_fit_px"] > 1.0
+            < 0.8 * setting_metrics(loop)["taylor_max_px"]
+            and setting_metrics(loop)["affine_at_fit_px"] > 2.0
         ),
+        setup={},
+        tries={"patch_m": 0.4},
     ),
 )

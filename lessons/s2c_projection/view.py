@@ -93,6 +93,7 @@ def readout(a: Analysis) -> str:
         f"{len(a.patch)} {a.params['data']} correspondences{rank}: residual "
         f"{m['fit_residual_px']:.2e} px RMS; front / back face error "
         f"{m['affine_front_rms_px']:.2f} / {m['affine_back_rms_px']:.2f} px; "
+        f"affine error at P0 {m['affine_at_fit_px']:.2f} px; "
         f"|A - A0| / |A0| = {m['fit_vs_taylor']:.1e}\n\n"
     )
     block = ["fitted [A | c]   (A in mm/m, c in mm)"] + _matrix_rows(fit.model.A, fit.model.c)

@@ -4,10 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.core import feature_params as fp
+from app.core import geometry as geo
 from app.course.lesson import Equation, Param, Step
-from lessons.s2d_features.scene import DEFAULT_POSE, Motion, shot
+from lessons.s2d_features.scene import (
+    DEFAULT_POSE,
+    INTRINSICS,
+    POSE_NAMES,
+    TARGET,
+    Motion,
+    shot,
+)
 
 ID = "2d-features"
+SWEEP_IMAGES_SHOWN = 20  # step 8: the sweep's images that show f changing (2 s)
 
 _POSE_GROUP = "target pose in the camera frame (c x t; R = Rx Ry Rz)"
 _IMAGE_GROUP = "the image"
@@ -70,6 +80,70 @@ def _centre_shift(loop) -> float:
     return float(np.linalg.norm(a.ellipse.centre - a.circle_centre_image))
 
 
+def projected(params, **pose) -> fp.Features:
+    """F(pose) (geometry alone) for the target at the sliders' pose with ``pose`` changed."""
+    values = {**{n: params[n] for n in POSE_NAMES}, **pose}
+    T = geo.pose_from_xyz_deg(tuple(values[n] for n in POSE_NAMES))
+    return fp.project_features(TARGET, fp.homography(T, INTRINSICS.K))
+
+
+def _ratio(measured: float | None, reference: float | None) -> float:
+    return measured / reference if measured is not None and reference else float("nan")
+
+
+def _farther_as_said(loop, p) -> bool:
+    """Step 1's claim: at depth z, OpenCV's d12 and ellipse axes scale by about z0 / z and
+    the area by about (z0 / z)^2 (z0: the default depth), within 15 % and 25 %."""
+    if p["z"] < 1.15:
+        return False
+    m, start = shot(loop).measured, projected(p, z=DEFAULT_POSE[2])
+    scale = DEFAULT_POSE[2] / p["z"]
+    if m.ellipse is None or start.ellipse is None:
+        return False
+    near = lambda value, want, rel: abs(value - want) <= rel * want  # noqa: E731
+    return (
+        near(_ratio(m.distance, start.distance), scale, 0.15)
+        and near(_ratio(m.ellipse.a, start.ellipse.a), scale, 0.15)
+        and near(_ratio(m.area, start.area), scale**2, 0.25)
+    )
+
+
+def _turned_in_the_image(loop, p) -> bool:
+    """Step 2's claim: facing the camera, a turn rz turns OpenCV's alpha12 by as much
+    (within 0.2 deg) and keeps d12 (within 0.2 px) of the projection at the default rz."""
+    if abs(p["rx"]) >= 1 or abs(p["ry"]) >= 1 or abs(p["rz"] - DEFAULT_POSE[5]) < 80:
+        return False
+    m, start = shot(loop).measured, projected(p, rz=DEFAULT_POSE[5])
+    if m.orientation is None or m.distance is None:
+        return False
+    turn = fp.angle_difference(m.orientation, start.orientation)
+    return (
+        abs(np.degrees(turn) - (p["rz"] - DEFAULT_POSE[5])) <= 0.2
+        and abs(m.distance - start.distance) <= 0.2
+    )
+
+
+def _tilt_shrinks_the_area(loop, p) -> bool:
+    """Step 3's claim: tilted by rx, the polygon's measured area is smaller than untilted."""
+    area = shot(loop).measured.area
+    return abs(p["rx"]) >= 45.0 and area is not None and area < projected(p, rx=0.0).area
+
+
+def _hough_coarser(loop, p) -> bool:
+    """Step 5's claim: near rz = 45 deg the Hough line is off by tenths of a pixel, the
+    moments' principal axis by hundredths."""
+    d = shot(loop).difference
+    return (
+        abs(p["rz"] - 45.0) <= 5.0
+        and 0.1 <= d.get("line_hough", 0.0) < 1.0
+        and d.get("line", 1.0) < 0.1
+    )
+
+
+def _sweep_rows(loop) -> list[dict]:
+    return [row for row in loop.rows if row.get("sweep")]
+
+
 STEPS = (
     Step(
         "Feature parameters are numbers from an image",
@@ -80,7 +154,9 @@ STEPS = (
         "Press **Play** to start the camera.",
         "Set z = 1.2 (twice as far): the distance d12 and the ellipse's axes about halve, "
         "the area drops to about a quarter.",
-        lambda loop, p: p["z"] >= 1.15,
+        _farther_as_said,
+        setup={},
+        tries={"z": 1.2},
     ),
     Step(
         "Points, distance and orientation",
@@ -90,9 +166,9 @@ STEPS = (
         "Face the camera (rx = 0, ry = 0), then set rz = 100: α12 turns by exactly 90° and "
         "d12 stays, since a turn about the optical axis rotates the image. Tilt the plate "
         "again and the same turn changes d12 too.",
-        lambda loop, p: (
-            abs(p["rx"]) < 1 and abs(p["ry"]) < 1 and abs(p["rz"] - DEFAULT_POSE[5]) >= 80
-        ),
+        _turned_in_the_image,
+        setup={},
+        tries={"rx": 0.0, "ry": 0.0, "rz": 100.0},
     ),
     Step(
         "Area, centroid and second moments",
@@ -101,7 +177,9 @@ STEPS = (
         "ink covers it. The moments are drawn as the axes of the ellipse that has the same "
         "moments.",
         "Tilt the plate: set rx = 50. The area shrinks and the moment axes turn and stretch.",
-        lambda loop, p: abs(p["rx"]) >= 45.0,
+        _tilt_shrinks_the_area,
+        setup={},
+        tries={"rx": 50.0},
     ),
     Step(
         "A circle's image is an ellipse, off centre",
@@ -112,6 +190,8 @@ STEPS = (
         "Set z = 0.4 and rx = 50: the white × moves several pixels away from the ellipse "
         "centre (+).",
         lambda loop, p: _centre_shift(loop) > 3.0,
+        setup={},
+        tries={"z": 0.4, "rx": 50.0},
     ),
     Step(
         "Lines: rho and theta",
@@ -120,8 +200,9 @@ STEPS = (
         "on its edges, which is only as fine as its bins (1 px in ρ, 0.5° in θ).",
         "Set rz = 45 and compare the two line rows: Hough is off by a few tenths of a pixel, "
         "the moments by hundredths.",
-        lambda loop, p: abs(p["rz"] - 45.0) <= 5.0,
+        _hough_coarser,
         setup={},
+        tries={"rz": 45.0},
     ),
     Step(
         "Anti-aliasing sets the tolerance",
@@ -131,16 +212,19 @@ STEPS = (
         "computed bias of each method, is the tolerance column.",
         "Set supersample = 1 (no anti-aliasing): the differences grow several times, and so "
         "does the tolerance (0.71 px).",
-        lambda loop, p: p["supersample"] == 1,
+        lambda loop, p: p["supersample"] == 1 and round(shot(loop).edge_px, 2) == 0.71,
         setup={},
+        tries={"supersample": 1},
     ),
     Step(
         "Noise",
         "Real images are noisy. Noise on the grey levels moves the coverage of every edge "
         "pixel, and the tolerance, made for a clean image, no longer covers it.",
-        "Set noise = 8 grey levels and watch the differences and the metric.",
-        lambda loop, p: p["noise"] >= 5.0,
+        "Set noise = 8 grey levels and watch the differences and the metric (worst difference "
+        "/ tolerance above 1).",
+        lambda loop, p: p["noise"] >= 5.0 and shot(loop).worst_ratio() > 1.0,
         setup={},
+        tries={"noise": 8.0},
     ),
     Step(
         "The feature vector f and the map F (19)",
@@ -151,7 +235,12 @@ STEPS = (
         "f reach a desired value.",
         "Set motion = sweep and press Play: the target rocks, f changes at every image, and "
         "the plots show measured − projected staying inside the tolerance.",
-        lambda loop, p: p["motion"] == Motion.SWEEP and loop.k >= 20,
+        lambda loop, p: (
+            p["motion"] == Motion.SWEEP
+            and len(_sweep_rows(loop)) >= SWEEP_IMAGES_SHOWN
+            and max(row["worst_ratio"] for row in _sweep_rows(loop)) <= 1.0
+        ),
         setup={},
+        tries={"motion": "sweep"},
     ),
 )

@@ -49,6 +49,7 @@ def advance(loop: SceneLoop, dt: float) -> None:
     if a.ellipse is not None and a.circle_centre_image is not None:
         values["centre_shift_px"] = float(np.linalg.norm(a.ellipse.centre - a.circle_centre_image))
     values["measured"] = len(s.difference)
+    values["sweep"] = float(loop.params["motion"] == Motion.SWEEP)  # 1: the target rocks
     loop.record(**values)
 
 

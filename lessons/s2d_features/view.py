@@ -118,6 +118,17 @@ def readout(s: Shot) -> str:
     return out
 
 
+def y_range(*series: np.ndarray, floor: float = 0.1) -> tuple[float, float]:
+    """A fixed y range for a plot of non-negative values: from 0 to a round number above the
+    largest finite value (at least ``floor``). Fixed, because a parameter that is not measured
+    is NaN, and uPlot (viser's client) takes a series' first non-null value as its starting
+    minimum: a NaN there blanks the whole chart of an auto-ranged plot."""
+    finite = [float(np.nanmax(v)) for v in series if np.isfinite(v).any()]
+    top = max([floor, *finite])
+    unit = 10.0 ** np.floor(np.log10(top))
+    return 0.0, float(np.ceil(1.1 * top / unit) * unit)
+
+
 def _samples(s: Shot) -> str:
     n = s.supersample
     return f"{n} × {n} samples per pixel" if n > 1 else "one sample per pixel"
@@ -179,11 +190,17 @@ def draw(loop: SceneLoop) -> View:
             )
         ],
         plots=[
-            Plot("measured − projected, as outline displacement [px]", t, tuple(series)),
+            Plot(
+                "measured − projected, as outline displacement [px]",
+                t,
+                tuple(series),
+                y_range=y_range(*(values for _, values in series)),
+            ),
             Plot(
                 "worst difference / tolerance, and the circle's centre shift [px]",
                 t,
                 (("worst ratio", ratio), ("centre shift [px]", shift)),
+                y_range=y_range(ratio, shift, floor=1.0),
             ),
         ],
         readout=readout(s),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from app.calibration.choices import Distortion, HandEyeMethod, MotionSet, PnpIntrinsics
 from app.calibration.workcell import DEFAULT_SETTING as D
 from app.course.lesson import Equation, Param, Step
@@ -106,6 +108,8 @@ STEPS = (
         lambda loop, p: (
             p["configuration"] == Configuration.EYE_IN_HAND and moved_px(loop, "eye-in-hand") > 20
         ),
+        setup={},
+        tries={},
     ),
     Step(
         "A fixed camera",
@@ -120,6 +124,8 @@ STEPS = (
             and moved_px(loop, "eye-in-hand") > 20
             and moved_px(loop, "fixed") < 1e-6
         ),
+        setup={},
+        tries={"configuration": "fixed"},
     ),
     Step(
         "An agile camera",
@@ -128,6 +134,8 @@ STEPS = (
         "every instant, from the head's own joint angles.",
         "Set configuration = agile: the head turns so that the hand stays on the cross.",
         lambda loop, p: p["configuration"] == Configuration.AGILE and head_turned_deg(loop) > 2,
+        setup={},
+        tries={"configuration": "agile"},
     ),
     Step(
         "Intrinsic calibration",
@@ -137,7 +145,9 @@ STEPS = (
         "each image (green) fix the parameters that reproject them best (red).",
         "Set arm = intrinsic views, press Play and watch three views; read the table: each "
         "error is within a few σ (about a pixel or two here).",
-        lambda loop, p: _toured(loop, ArmMode.INTRINSIC_VIEWS, 3),
+        lambda loop, p: _toured(loop, ArmMode.INTRINSIC_VIEWS, 3) and _intrinsics_near(loop),
+        setup={},
+        tries={"arm": "intrinsic views"},
     ),
     Step(
         "Noise and the number of views",
@@ -147,6 +157,8 @@ STEPS = (
         lambda loop, p: (
             p["noise_px"] >= 1.0 and p["views"] >= 20 and calibrations(loop).intrinsic.ok
         ),
+        setup={},
+        tries={"noise_px": 1.0, "views": 25},
     ),
     Step(
         "Hand-eye calibration",
@@ -157,6 +169,8 @@ STEPS = (
         "Set arm = hand-eye stations, press Play and follow three stations; read the error "
         "of ᵉx_c.",
         lambda loop, p: _toured(loop, ArmMode.HAND_EYE_STATIONS, 3),
+        setup={},
+        tries={"arm": "hand-eye stations"},
     ),
     Step(
         "Motions about one axis",
@@ -164,7 +178,13 @@ STEPS = (
         "nothing about a shift along it, nor about a rotation of the camera about it.",
         "Set motion_set = one axis: the spread of the rotation axes drops to 0° and the "
         "estimate fails or is far off. Then back to varied.",
-        lambda loop, p: p["motion_set"] == MotionSet.ONE_AXIS and _hand_eye_bad(loop),
+        lambda loop, p: (
+            p["motion_set"] == MotionSet.ONE_AXIS
+            and calibrations(loop).hand_eye.axes_spread_deg < 1.0
+            and _hand_eye_bad(loop)
+        ),
+        setup={},
+        tries={"motion_set": "one axis"},
     ),
     Step(
         "Errors chain",
@@ -177,8 +197,25 @@ STEPS = (
             and p["noise_px"] >= 2.0
             and p["pnp_intrinsics"] == PnpIntrinsics.TRUE
         ),
+        setup={},
+        tries={"he_noise_px": 0.0, "noise_px": 2.0, "pnp_intrinsics": "true"},
     ),
 )
+
+
+WITHIN_SIGMAS, WITHIN_PX = 3.0, 3.0  # step 4: "within a few σ (about a pixel or two)"
+
+
+def _intrinsics_near(loop: SceneLoop) -> bool:
+    """Step 4's claim: each of f_x, f_y, c_x, c_y is within WITHIN_SIGMAS of OpenCV's σ and
+    WITHIN_PX pixels of the truth."""
+    i = calibrations(loop).intrinsic
+    if not i.ok or i.truth is None:
+        return False
+    estimated = np.r_[i.focal_px, i.principal_point_px]
+    true = np.r_[i.truth.focal_px, i.truth.principal_point_px]
+    error = np.abs(estimated - true)
+    return bool(np.all(error <= WITHIN_SIGMAS * i.std_camera_px) and np.all(error <= WITHIN_PX))
 
 
 def _hand_eye_bad(loop: SceneLoop) -> bool:

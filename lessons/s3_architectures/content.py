@@ -3,6 +3,8 @@ Section III, Figs. 3-6; EOL and ECL with eqs 21 and 24)."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from app.control.endpoint import Endpoint
 from app.course.lesson import Equation, Param, Step
 from app.course.runs.architectures import JointStepLoop, Task
@@ -145,6 +147,23 @@ def _stepped_overshoot(loop) -> float:
     return float(loop.state["run"].response()[1].max() - 1.0)
 
 
+def formula_overshoot(zeta: float) -> float:
+    """The overshoot of a second-order step response, exp(-pi zeta / sqrt(1 - zeta^2))."""
+    return float(np.exp(-np.pi * zeta / np.sqrt(1.0 - zeta**2)))
+
+
+LOOK_AND_MOVE_GAIN_2_S = 3.3  # [s] look-and-move's convergence at gain = 2 (step 6's text)
+REBOUND = 1.2  # an error that grows to this multiple of its smallest value so far rebounded
+
+
+def _error_rebounded(loop) -> bool:
+    """The image error grew again after it had fallen (the arm overshot and came back)."""
+    error = np.asarray(loop.rows.get("error", []), dtype=float)
+    if isinstance(loop, JointStepLoop) or error.size < 2:
+        return False
+    return bool(np.any(error[1:] > REBOUND * np.minimum.accumulate(error)[:-1]))
+
+
 def _true_error(loop) -> float:
     if isinstance(loop, JointStepLoop) or not loop.rows["true_error_mm"]:
         return float("nan")
@@ -164,6 +183,8 @@ STEPS = (
         "image-based look-and-move loop on the Panda.",
         "Set diagram = fig5 (then fig3, fig6) and compare: where does the joint loop go?",
         lambda loop, p: p["diagram"] != Diagram.CURRENT,
+        setup={},
+        tries={"diagram": "fig5"},
     ),
     Step(
         "The joint servo",
@@ -177,9 +198,10 @@ STEPS = (
         lambda loop, p: (
             p["task"] == Task.JOINT_STEP
             and p["joint_damping"] <= 0.4
-            and _stepped_overshoot(loop) > 0.2
+            and abs(_stepped_overshoot(loop) - formula_overshoot(p["joint_damping"])) < 0.05
         ),
         setup={},
+        tries={"task": "joint-step", "joint_damping": 0.3},
     ),
     Step(
         "Dynamic look-and-move (Fig. 4)",
@@ -192,6 +214,7 @@ STEPS = (
             p["task"] == Task.IBVS and p["structure"] == Structure.LOOK_AND_MOVE and loop.converged
         ),
         setup={},
+        tries={"task": "ibvs", "structure": "look-and-move"},
     ),
     Step(
         "Direct visual servo (Fig. 6)",
@@ -201,8 +224,13 @@ STEPS = (
         "1 kHz, and the arm's inertia does not wait: the torques swing to their limits and "
         "the dots leave the image within a third of a second.",
         "Set structure = direct and play. Watch the torques in the Plots tab.",
-        lambda loop, p: p["structure"] == Structure.DIRECT and loop.stopped and not loop.converged,
+        lambda loop, p: (
+            p["structure"] == Structure.DIRECT
+            and "left the image" in (loop.stop_reason or "")
+            and loop.t <= 1.0 / 3.0 + loop.settings.period
+        ),
         setup={},
+        tries={"structure": "direct"},
     ),
     Step(
         "How fast must the camera be?",
@@ -216,6 +244,7 @@ STEPS = (
             p["structure"] == Structure.DIRECT and p["camera_rate_hz"] >= 50 and loop.converged
         ),
         setup={"structure": Structure.DIRECT},
+        tries={"camera_rate_hz": 100.0},
     ),
     Step(
         "Stable but slow",
@@ -229,8 +258,11 @@ STEPS = (
             and p["camera_rate_hz"] <= 30
             and p["direct_gain_scale"] <= 0.3
             and loop.converged
+            and loop.t > 1.5 * LOOK_AND_MOVE_GAIN_2_S
+            and _error_rebounded(loop)
         ),
-        setup={},
+        setup={"structure": Structure.DIRECT},
+        tries={"camera_rate_hz": 25.0, "gain": 2.0, "direct_gain_scale": 0.2},
     ),
     Step(
         "An error in 3D (Fig. 3)",
@@ -241,6 +273,7 @@ STEPS = (
         "Set task = point, structure = look-and-move, endpoint = EOL and play.",
         lambda loop, p: p["task"] == Task.POINT and loop.converged,
         setup={},
+        tries={"task": "point", "structure": "look-and-move", "endpoint": "EOL"},
     ),
     Step(
         "EOL: an error nobody sees",
@@ -253,9 +286,10 @@ STEPS = (
             and p["endpoint"] == Endpoint.EOL
             and p["hand_eye_error_mm"] >= 10
             and loop.converged
-            and _true_error(loop) > 5.0
+            and abs(_true_error(loop) - p["hand_eye_error_mm"]) < 0.1 * p["hand_eye_error_mm"]
         ),
         setup={"task": Task.POINT, "endpoint": Endpoint.EOL},
+        tries={"hand_eye_error_mm": 20.0},
     ),
     Step(
         "ECL: watch the tool",
@@ -271,5 +305,6 @@ STEPS = (
             and _true_error(loop) < p["tolerance_mm"]
         ),
         setup={"task": Task.POINT, "hand_eye_error_mm": 20.0},
+        tries={"endpoint": "ECL"},
     ),
 )

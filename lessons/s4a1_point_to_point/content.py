@@ -3,6 +3,8 @@ IV-A, eqs 20-28)."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from app.control.endpoint import Endpoint
 from app.course.lesson import Equation, Param, Step
 from app.course.runs.point_to_point import CameraMount, Screw
@@ -100,6 +102,33 @@ def _true(loop) -> float:
     return float("nan") if true_mm is None else true_mm
 
 
+STRAIGHT_MM = 0.1  # step 1: the fingertip's path strays less than this from its chord [mm]
+NEAR_MM = 0.5  # steps 3, 4, 6: P ends within this of where the readout predicts [mm]
+
+
+def path_deviation_mm(loop) -> float:
+    """The largest distance of the fingertip's true path from the chord of its ends [mm]."""
+    P = loop.tool_path()
+    if len(P) < 2 or np.linalg.norm(P[-1] - P[0]) == 0:
+        return float("nan")
+    chord = (P[-1] - P[0]) / np.linalg.norm(P[-1] - P[0])
+    d = P - P[0]
+    return float(1e3 * np.linalg.norm(d - np.outer(d @ chord, chord), axis=1).max())
+
+
+def _shrinks_by_one_minus_kT(loop) -> bool:
+    """Step 2's claim: the last samples' error ratio is 1 - kT (within 0.005)."""
+    e = loop.column("error_mm")
+    if len(e) < 3 or e[-2] <= 0:
+        return False
+    return abs(e[-1] / e[-2] - (1.0 - loop.task.gain * loop.settings.period)) < 0.005
+
+
+def _ends_near(loop, predicted_mm: float) -> bool:
+    """The true ||P - S|| at the end is within NEAR_MM of the readout's prediction, and off S."""
+    return predicted_mm > 3.0 and abs(_true(loop) - predicted_mm) < NEAR_MM
+
+
 def _kin(p) -> bool:
     return abs(p["link_error_mm"]) >= 5 or abs(p["joint_offset_deg"]) >= 0.5
 
@@ -121,7 +150,13 @@ STEPS = (
         "A fixed camera measures S; the controller locates P through the robot's kinematics "
         "and commands P's velocity **u3 = −k E** (21): P heads straight for S.",
         "Press Play and watch P slide onto S along a straight line.",
-        lambda loop, p: _is(p, CameraMount.FIXED, Endpoint.EOL) and loop.converged,
+        lambda loop, p: (
+            _is(p, CameraMount.FIXED, Endpoint.EOL)
+            and loop.converged
+            and path_deviation_mm(loop) < STRAIGHT_MM
+        ),
+        setup={},
+        tries={},
     ),
     Step(
         "The error decays as exp(−kt)",
@@ -130,8 +165,13 @@ STEPS = (
         "T = 40 ms it shrinks by 1 − kT per sample (the readout compares).",
         "Set gain = 4 and play: the line is steeper, the run 2.7x shorter.",
         lambda loop, p: (
-            _is(p, CameraMount.FIXED, Endpoint.EOL) and p["gain"] >= 3.5 and loop.converged
+            _is(p, CameraMount.FIXED, Endpoint.EOL)
+            and p["gain"] >= 3.5
+            and loop.converged
+            and _shrinks_by_one_minus_kT(loop)
         ),
+        setup={},
+        tries={"gain": 4.0},
     ),
     Step(
         "EOL and the camera's pose",
@@ -145,8 +185,10 @@ STEPS = (
             _is(p, CameraMount.FIXED, Endpoint.EOL)
             and _cam(p)
             and loop.converged
-            and _true(loop) > 5.0
+            and _ends_near(loop, loop.predicted_end_mm())
         ),
+        setup={},
+        tries={"camera_error_mm": 20.0},
     ),
     Step(
         "EOL and the robot's kinematics",
@@ -160,8 +202,10 @@ STEPS = (
             and _kin(p)
             and not _cam(p)
             and loop.converged
-            and _true(loop) > 3.0
+            and _ends_near(loop, loop.kinematic_offset_mm())
         ),
+        setup={},
+        tries={"camera_error_mm": 0.0, "link_error_mm": 10.0},
     ),
     Step(
         "Eye-in-hand: the kinematics drop out (23)",
@@ -176,6 +220,8 @@ STEPS = (
             and loop.converged
             and _true(loop) < 0.5
         ),
+        setup={"link_error_mm": 10.0},
+        tries={"camera": "eye-in-hand"},
     ),
     Step(
         "…but the hand-eye pose still counts",
@@ -188,8 +234,10 @@ STEPS = (
             _is(p, CameraMount.EYE_IN_HAND, Endpoint.EOL)
             and _cam(p)
             and loop.converged
-            and _true(loop) > 3.0
+            and _ends_near(loop, loop.hand_eol_end_mm())
         ),
+        setup={"link_error_mm": 10.0, "camera": CameraMount.EYE_IN_HAND},
+        tries={"camera_error_mm": 10.0},
     ),
     Step(
         "ECL: watch the tool (24), (25)",
@@ -204,8 +252,10 @@ STEPS = (
             and _cam(p)
             and _kin(p)
             and loop.converged
-            and _true(loop) < p["tolerance_mm"] + 0.05
+            and _true(loop) < 0.1
         ),
+        setup={"camera_error_mm": 10.0, "link_error_mm": 10.0, "camera": CameraMount.EYE_IN_HAND},
+        tries={"endpoint": "ECL"},
     ),
     Step(
         "The full screw (27), (28)",
@@ -218,5 +268,7 @@ STEPS = (
         "Set screw = full screw, camera = fixed, and play; compare the rotation plot with "
         "screw = 3-DOF.",
         lambda loop, p: p["screw"] == Screw.FULL and loop.converged and loop.rotation_deg() > 1.0,
+        setup={},
+        tries={"screw": "full screw", "camera": "fixed"},
     ),
 )

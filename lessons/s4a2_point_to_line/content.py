@@ -3,6 +3,8 @@ IV-A, eqs 29-31)."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from app.control.endpoint import Endpoint
 from app.course.lesson import Equation, Param, Step
 from app.course.runs.point_to_line import Points
@@ -95,6 +97,14 @@ def _on_line(loop, p) -> bool:
     return error_mm is not None and error_mm < p["tolerance_mm"]
 
 
+def _stayed_on_line(loop, p) -> bool:
+    """On the line now, and the error has stayed below the tolerance since it first got
+    there (what a free motion along the line leaves)."""
+    error = loop.column("error_mm")
+    reached = np.flatnonzero(error < p["tolerance_mm"])
+    return bool(reached.size and np.all(error[reached[0] :] < p["tolerance_mm"]))
+
+
 def _held_by_push(loop, p) -> bool:
     """The tip's distance has settled within 5 % of push / (k L^2) (and is not ~0)."""
     if loop.samples < 10 or loop.rate() <= 0:
@@ -112,6 +122,8 @@ STEPS = (
         "law u = −k A(P)⁺ E_pl moves the rod's tip P1 straight down that perpendicular.",
         "Press Play: the tip goes to the line along the shortest path (black arrow).",
         lambda loop, p: p["points"] == Points.ONE and loop.converged,
+        setup={},
+        tries={},
     ),
     Step(
         "Degree 2: what the line leaves free",
@@ -122,8 +134,10 @@ STEPS = (
         "Set slide_mm_s = 20 and play: once on the line, the tip slides along it (the "
         "readout counts the millimetres) and the error stays below the tolerance.",
         lambda loop, p: (
-            p["slide_mm_s"] != 0 and _on_line(loop, p) and abs(loop.free_travel()[0]) > 30.0
+            p["slide_mm_s"] != 0 and _stayed_on_line(loop, p) and abs(loop.free_travel()[0]) > 30.0
         ),
+        setup={},
+        tries={"slide_mm_s": 20.0},
     ),
     Step(
         "Two points: the rod onto the line (30)-(31)",
@@ -135,6 +149,8 @@ STEPS = (
         "Set slide_mm_s = 0, points = two points and play: the rod turns and lands on the "
         "line; the angle plot goes to zero.",
         lambda loop, p: p["points"] == Points.TWO and loop.converged,
+        setup={},
+        tries={"slide_mm_s": 0.0, "points": "two"},
     ),
     Step(
         "Degree 4: slide along, turn about",
@@ -146,9 +162,11 @@ STEPS = (
         lambda loop, p: (
             p["points"] == Points.TWO
             and p["spin_deg_s"] != 0
-            and _on_line(loop, p)
+            and _stayed_on_line(loop, p)
             and abs(loop.free_travel()[1]) > 30.0
         ),
+        setup={"points": Points.TWO},
+        tries={"spin_deg_s": 30.0},
     ),
     Step(
         "A constrained direction resists",
@@ -157,6 +175,8 @@ STEPS = (
         "Set spin_deg_s = 0, push_mm_s = 10 and play: the distance levels off near 6 mm at "
         "k = 10; double the gain and it halves.",
         lambda loop, p: p["push_mm_s"] != 0 and _held_by_push(loop, p),
+        setup={"points": Points.TWO},
+        tries={"spin_deg_s": 0.0, "push_mm_s": 10.0},
     ),
     Step(
         "EOL or ECL",
@@ -173,5 +193,7 @@ STEPS = (
             and loop.converged
             and loop.last("true_mm") < 0.5
         ),
+        setup={"points": Points.TWO},
+        tries={"push_mm_s": 0.0, "camera_error_mm": 20.0, "endpoint": "ECL"},
     ),
 )

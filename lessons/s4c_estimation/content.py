@@ -7,8 +7,9 @@ import numpy as np
 from app.course.lesson import Equation, Param, Step
 from app.course.scene_loop import SceneLoop
 from app.estimation.plate_pipeline import Estimator
+from app.estimation.plate_record import SETTLE_S, smoothing
 from app.world.plate_scene import PlateMotion
-from lessons.s4c_estimation.sample import frame
+from lessons.s4c_estimation.sample import frame, plate_run
 
 ID = "4c-estimation"
 
@@ -90,6 +91,34 @@ def _flipped(loop: SceneLoop) -> bool:
     return any(r.get("ippe_flip") == 1.0 for r in loop.rows)
 
 
+LATE_MS = 50.0  # step 9: the smoothed EKF is later than this [ms]
+ON_TIME_MS = 10.0  # step 10: with the right model its lag stays within this [ms]
+PAST_REVERSAL_S = 8.5  # step 10: the drift reverses every 8 s
+
+
+def _dlt_not_fooled(loop: SceneLoop, p) -> bool:
+    """Step 6's claim: the refined pose is off along the axis by about the focal error times
+    the depth (over half of it), the DLT's pose within 1 mm."""
+    e = frame(loop)
+    if e.dlt_pose is None:
+        return False
+    dlt_mm = 1e3 * float(np.linalg.norm(e.dlt_pose[:3, 3] - e.T_cam_target[:3, 3]))
+    depth_mm = 1e3 * float(e.T_cam_target[2, 3])
+    refined_mm = _error_now(loop, Estimator.POINTS6)
+    return dlt_mm < 1.0 and refined_mm > 0.5 * abs(p["focal_error"]) * depth_mm
+
+
+def _smoothed(loop: SceneLoop, p) -> dict:
+    """The readout's jitter [mm] and lag [ms] of the per-frame and the EKF estimates."""
+    return smoothing(loop.rows, plate_run(p))
+
+
+def _mean_error_mm(loop: SceneLoop, key: str) -> float:
+    """The mean position error [mm] of an estimator after the filter's first second."""
+    errors = [r[f"{key}_mm"] for r in loop.rows if r["t"] >= SETTLE_S]
+    return float(np.mean(errors)) if errors else float("nan")
+
+
 STEPS = (
     Step(
         "A circle of known size",
@@ -100,6 +129,8 @@ STEPS = (
         "estimate, the thin green outline the ellipse fitted to the noisy edge points.",
         "Press Play: the estimate follows the opening; the readout gives depth and normal.",
         lambda loop, p: p["estimator"] == Estimator.ELLIPSE and loop.k >= 25,
+        setup={},
+        tries={},
     ),
     Step(
         "One ellipse, two circles",
@@ -110,8 +141,13 @@ STEPS = (
         "Set noise_px = 0: the estimate lands on the truth to well under a micrometre... and "
         "the grey solution is still there, just as exact a fit.",
         lambda loop, p: (
-            p["estimator"] == Estimator.ELLIPSE and _error_now(loop, Estimator.ELLIPSE) < 0.01
+            p["estimator"] == Estimator.ELLIPSE
+            and p["noise_px"] == 0.0
+            and _error_now(loop, Estimator.ELLIPSE) < 1e-3
+            and len(frame(loop).circles) == 2
         ),
+        setup={},
+        tries={"noise_px": 0.0},
     ),
     Step(
         "Four coplanar points",
@@ -121,6 +157,8 @@ STEPS = (
         "error of a plane: the readout lists both and their errors.",
         "Set estimator = 4 coplanar points and compare the reprojection errors of IPPE 1 and 2.",
         lambda loop, p: p["estimator"] == Estimator.PLANE and len(frame(loop).ippe) == 2,
+        setup={},
+        tries={"estimator": "plane"},
     ),
     Step(
         "Far away, the two planar poses compete",
@@ -134,7 +172,8 @@ STEPS = (
         lambda loop, p: (
             p["estimator"] == Estimator.PLANE and p["distance_m"] >= 2.5 and _flipped(loop)
         ),
-        setup={},
+        setup={"estimator": Estimator.PLANE},
+        tries={"distance_m": 3.0},
     ),
     Step(
         "Six or more points: the camera matrix",
@@ -147,15 +186,24 @@ STEPS = (
         lambda loop, p: (
             p["estimator"] == Estimator.POINTS6 and frame(loop).dlt_calibration is not None
         ),
+        setup={},
+        tries={"estimator": "points6", "distance_m": 1.0},
     ),
     Step(
         "A wrong focal length",
         "Pose estimation needs the camera's calibration. With a focal length believed 10 % too "
         "long, the refined pose moves away along the optical axis (depth scales with the focal "
         "length) while it still reprojects onto the measured points; the DLT, which estimates "
-        "K itself, is not fooled.",
+        "K itself, is not fooled. (This step's set-up has noise_px = 0: the DLT's eight "
+        "points are far more sensitive to pixel noise than the refinement.)",
         "Set focal_error = 0.1 and compare the DLT and refined rows.",
-        lambda loop, p: p["estimator"] == Estimator.POINTS6 and abs(p["focal_error"]) >= 0.05,
+        lambda loop, p: (
+            p["estimator"] == Estimator.POINTS6
+            and abs(p["focal_error"]) >= 0.05
+            and _dlt_not_fooled(loop, p)
+        ),
+        setup={"estimator": Estimator.POINTS6, "noise_px": 0.0},
+        tries={"focal_error": 0.1},
     ),
     Step(
         "Noise",
@@ -164,6 +212,7 @@ STEPS = (
         "Set focal_error back to 0 and noise_px = 2; watch the error plot grow.",
         lambda loop, p: p["noise_px"] >= 2.0 and loop.k >= 25,
         setup={},
+        tries={"focal_error": 0.0, "noise_px": 2.0},
     ),
     Step(
         "Smoothing: an extended Kalman filter",
@@ -172,7 +221,14 @@ STEPS = (
         "frames: magenta is the filter, grey the per-frame 6+ point estimate it smooths. The "
         "readout measures both: **jitter** and **lag**.",
         "Set estimator = EKF (noise_px = 1) and play for a few seconds; see the depth error plot.",
-        lambda loop, p: p["estimator"] == Estimator.EKF and loop.k >= 50,
+        lambda loop, p: (
+            p["estimator"] == Estimator.EKF
+            and loop.k >= 50
+            and _smoothed(loop, p).get("ekf_jitter_mm", np.inf)
+            < _smoothed(loop, p).get("points6_jitter_mm", 0.0)
+        ),
+        setup={},
+        tries={"estimator": "ekf", "noise_px": 1.0},
     ),
     Step(
         "Jitter against lag",
@@ -181,9 +237,17 @@ STEPS = (
         "The Plots tab sweeps it from 4x down to 1/64x of the current setting: jitter falls "
         "as lag grows. The defaults follow this sway well; smooth more and the lag shows.",
         "Set ekf_accel = 0.002 and ekf_angular_accel = 0.5 (1/50 of the defaults): the EKF's "
-        "depth error turns into a smooth, late wave, the readout's lag grows to tens of "
-        "milliseconds, and its error is now larger than the per-frame estimate's.",
-        lambda loop, p: p["estimator"] == Estimator.EKF and p["ekf_accel"] <= 0.01 and loop.k >= 50,
+        "depth error turns into a smooth, late wave, the readout's lag grows from a few to "
+        "over 50 milliseconds, and its error is now larger than the per-frame estimate's.",
+        lambda loop, p: (
+            p["estimator"] == Estimator.EKF
+            and p["ekf_accel"] <= 0.01
+            and loop.k >= 50
+            and _smoothed(loop, p).get("ekf_lag_ms", 0.0) > LATE_MS
+            and _mean_error_mm(loop, "ekf") > _mean_error_mm(loop, "points6")
+        ),
+        setup={"estimator": Estimator.EKF, "noise_px": 1.0},
+        tries={"ekf_accel": 0.002, "ekf_angular_accel": 0.5},
     ),
     Step(
         "No lag when the model is right",
@@ -192,8 +256,13 @@ STEPS = (
         "catches up and stays on the truth, until the motion reverses.",
         "Set motion = drift (the run restarts), estimator = EKF, and play past a reversal (8 s).",
         lambda loop, p: (
-            p["estimator"] == Estimator.EKF and p["motion"] == PlateMotion.DRIFT and loop.k >= 50
+            p["estimator"] == Estimator.EKF
+            and p["motion"] == PlateMotion.DRIFT
+            and loop.t >= PAST_REVERSAL_S
+            and abs(_smoothed(loop, p).get("ekf_lag_ms", np.inf)) < ON_TIME_MS
         ),
+        setup={},
+        tries={"motion": "drift", "estimator": "ekf"},
     ),
     Step(
         "Two cameras: a point from four equations (36)",
@@ -202,6 +271,8 @@ STEPS = (
         "unknowns, solved by least squares. No model of the object is needed.",
         "Set estimator = stereo point: both images, the rays, and each point's error.",
         lambda loop, p: p["estimator"] == Estimator.STEREO_POINT,
+        setup={},
+        tries={"estimator": "stereo_point"},
     ),
     Step(
         "Stereo pose, and the orientation of a camera",
@@ -210,6 +281,12 @@ STEPS = (
         "a small error in one camera's orientation moves every point (tutorial IV-D).",
         "Set estimator = stereo pose, then rotation_error_deg = 0.5: the error grows from "
         "about 1 mm to over 10 mm.",
-        lambda loop, p: p["estimator"] == Estimator.STEREO_POSE and p["rotation_error_deg"] >= 0.3,
+        lambda loop, p: (
+            p["estimator"] == Estimator.STEREO_POSE
+            and p["rotation_error_deg"] >= 0.3
+            and _error_now(loop, Estimator.STEREO_POSE) > 10.0
+        ),
+        setup={},
+        tries={"estimator": "stereo_pose", "rotation_error_deg": 0.5},
     ),
 )

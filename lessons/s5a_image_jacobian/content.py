@@ -110,6 +110,8 @@ STEPS = (
         "Set u_px = 560: the point is 240 px right of the centre, u = 2.4 mm; the Tz and "
         "rotation columns change, λ/z does not.",
         lambda loop, p: p["u_px"] >= 560 and measure(loop)["u_mm"] >= 2.4 - 1e-9,
+        setup={},
+        tries={"u_px": 560.0},
     ),
     Step(
         "Each column is a flow over the image",
@@ -120,6 +122,8 @@ STEPS = (
         "Set column = Tz and look at the field: arrows point to the image centre, longest at "
         "the edges (-u/z, -v/z).",
         lambda loop, p: p["column"] == Column.TZ,
+        setup={},
+        tries={"column": "Tz"},
     ),
     Step(
         "Translation needs depth",
@@ -129,7 +133,13 @@ STEPS = (
         "Set column = all six and z_m = 2: the top row (T) of arrows halves, the bottom row "
         "(Ω) stays; J[u, Tx] = λ/z reads +4.000 mm per m and the rotation columns of J keep "
         "their values.",
-        lambda loop, p: p["z_m"] >= 2.0 and abs(measure(loop)["lambda_over_z"]) <= 0.004 + 1e-12,
+        lambda loop, p: (
+            p["column"] == Column.ALL
+            and p["z_m"] >= 2.0
+            and abs(measure(loop)["lambda_over_z"]) <= 0.004 + 1e-12
+        ),
+        setup={},
+        tries={"column": "all six", "z_m": 2.0},
     ),
     Step(
         "Who moves? The sign",
@@ -139,6 +149,8 @@ STEPS = (
         "velocity and the servo moves the wrong way.",
         "Set motion = camera: every arrow flips and every number of J changes sign.",
         lambda loop, p: p["motion"] == Motion.CAMERA and measure(loop)["lambda_over_z"] < 0.0,
+        setup={},
+        tries={"motion": "camera"},
     ),
     Step(
         "Stacking points (48)",
@@ -149,5 +161,6 @@ STEPS = (
         "matrix above stays the first point's 2 x 6).",
         lambda loop, p: p["n_points"] == 3 and measure(loop)["rank"] == 6,
         setup={},
+        tries={"n_points": 3},
     ),
 )

@@ -2,8 +2,16 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from app.course.lesson import Equation, Param, Step
-from lessons.s5c_inverse_and_null_space.model import B_NAMES, Vector
+from lessons.s5c_inverse_and_null_space.model import (
+    B_NAMES,
+    CAMERA,
+    Vector,
+    predicted_drift_px,
+    solve,
+)
 
 PARAMS = (
     Param.int("n_points", 1, low=1, high=4, step=1, help="how many points are seen: k = "
@@ -56,6 +64,32 @@ def _moved(loop) -> bool:
     return loop.k - round(loop.state.get("t0", 0.0) / loop.settings.period) > 25
 
 
+EXACT, NOT_EXACT = 1e-9, 1e-3  # [px/s] a residual |f_dot - J r_dot| that is zero, or is not
+STILL_PX, LEFT_PX = 1e-9, 10.0  # [px] an image drift that is rounding, or leaves the ring
+SEVERAL = 3.0  # step 8: the condition number drops at least this many times
+
+
+def residual_px_s(p) -> float:
+    """The largest per-point |f_dot - J r_dot| [px/s] of the readout (inf: no solution)."""
+    out = solve(p)
+    if "r_dot" not in out:
+        return float("inf")
+    residual = (out["f_dot"] - out["J"] @ out["r_dot"]).reshape(-1, 2)
+    return float(np.linalg.norm(residual / np.asarray(CAMERA.pixel_size_m), axis=1).max())
+
+
+def _speed(p) -> float:
+    """|r_dot| of (49) (mixed units, as the readout)."""
+    return float(np.linalg.norm(solve(p).get("r_dot", np.nan)))
+
+
+def _drift_as_predicted(loop, p) -> bool:
+    """Step 5's claim: the measured drift is the second-order prediction's size (within a
+    factor 2: the third-order terms)."""
+    predicted = predicted_drift_px(p)
+    return predicted > 0 and 0.5 < loop.state["drift_px"] / predicted < 2.0
+
+
 STEPS = (
     Step(
         "One point: k = 2 < m = 6",
@@ -64,14 +98,23 @@ STEPS = (
         "shows J's two singular values and the ṙ for the requested image velocity (green "
         "arrow); the red arrow, J ṙ, lies exactly on it.",
         "Set fdot_u_px = 40 and read ṙ: the residual stays 0.",
-        lambda loop, p: p["n_points"] == 1 and p["fdot_u_px"] >= 40,
+        lambda loop, p: p["n_points"] == 1 and p["fdot_u_px"] >= 40 and residual_px_s(p) < EXACT,
+        setup={},
+        tries={"fdot_u_px": 40.0},
     ),
     Step(
         "The free vector b, (49)",
         "Any ṙ + (I − J⁺J) b also solves the equations: I − J⁺J projects b onto the null space. "
         "It changes ṙ but not the image velocity.",
         "Set b1 = 0.5: ṙ changes, |ṙ| grows, the residual stays 0.",
-        lambda loop, p: p["n_points"] <= 2 and any(p[n] != 0 for n in B_NAMES),
+        lambda loop, p: (
+            p["n_points"] <= 2
+            and any(p[n] != 0 for n in B_NAMES)
+            and residual_px_s(p) < EXACT
+            and _speed(p) > _speed({**p, **dict.fromkeys(B_NAMES, 0.0)})
+        ),
+        setup={},
+        tries={"b1": 0.5},
     ),
     Step(
         "Moving along the null space, (53)",
@@ -85,7 +128,10 @@ STEPS = (
             p["n_points"] == 1
             and p["vector"] in (Vector.N1, Vector.N2, Vector.N3, Vector.N4)
             and _moved(loop)
+            and loop.state["drift_px"] < STILL_PX
         ),
+        setup={},
+        tries={"vector": "n3"},
     ),
     Step(
         "A misprint in the tutorial",
@@ -93,7 +139,11 @@ STEPS = (
         "-(u² + λ²) λ belongs, and u λ² where v λ² belongs. The readout shows |J n| for both.",
         "Set vector = n4 printed and play: the point leaves its ring by many pixels. Then "
         "vector = n4: it stays.",
-        lambda loop, p: p["vector"] == Vector.N4_PRINTED and _moved(loop),
+        lambda loop, p: (
+            p["vector"] == Vector.N4_PRINTED and _moved(loop) and loop.state["drift_px"] > LEFT_PX
+        ),
+        setup={},
+        tries={"vector": "n4 printed"},
     ),
     Step(
         "Still only to first order",
@@ -102,14 +152,20 @@ STEPS = (
         "second order: the drift grows with amount², as the readout predicts.",
         "Set vector = n1 + n3, play, then halve amount: the predicted drift falls to a "
         "quarter, the measured one to about a fifth (the third-order terms shrink faster).",
-        lambda loop, p: p["vector"] == Vector.N1_PLUS_N3 and _moved(loop),
+        lambda loop, p: (
+            p["vector"] == Vector.N1_PLUS_N3 and _moved(loop) and _drift_as_predicted(loop, p)
+        ),
+        setup={},
+        tries={"vector": "n1 + n3", "amount": 0.25},
     ),
     Step(
         "k = m: three points",
         "Three points give k = 6 = m: J is square and, away from singular configurations, "
         "J⁻¹ exists. Now b has no effect and there is no null space to move along.",
         "Set n_points = 3 and vector = none.",
-        lambda loop, p: p["n_points"] == 3,
+        lambda loop, p: p["n_points"] == 3 and p["vector"] == Vector.NONE,
+        setup={},
+        tries={"n_points": 3, "vector": "none"},
     ),
     Step(
         "k > m: least squares, (50)",
@@ -117,7 +173,11 @@ STEPS = (
         "(50) gives the ṙ that minimises |f_dot − J ṙ|: the red arrows no longer match the "
         "green ones.",
         "Set n_points = 4 and fdot_noise_px = 10: the residual becomes non-zero, b does nothing.",
-        lambda loop, p: p["n_points"] == 4 and p["fdot_noise_px"] > 0,
+        lambda loop, p: (
+            p["n_points"] == 4 and p["fdot_noise_px"] > 0 and residual_px_s(p) > NOT_EXACT
+        ),
+        setup={},
+        tries={"n_points": 4, "fdot_noise_px": 10.0},
     ),
     Step(
         "Feddema: choose well-conditioned features",
@@ -125,6 +185,12 @@ STEPS = (
         "the features that minimise it. Points close together make J nearly singular.",
         "With n_points = 3 set spread = 0.05 (condition number large), then spread = 0.3: it "
         "drops several times.",
-        lambda loop, p: p["n_points"] == 3 and p["spread"] >= 0.3,
+        lambda loop, p: (
+            p["n_points"] == 3
+            and p["spread"] >= 0.3
+            and solve({**p, "spread": 0.05})["cond"] > SEVERAL * solve(p)["cond"]
+        ),
+        setup={"n_points": 3},
+        tries={"spread": 0.3},
     ),
 )

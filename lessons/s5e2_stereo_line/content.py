@@ -40,6 +40,20 @@ def _done(loop, p, task: Task) -> bool:
             and bool(rows) and rows[-1] == 2 * len(TASKS[task]))  # fmt: skip
 
 
+ON_LINE_MM = 0.01  # steps 1-4: a tool point this close to its line is on it [mm]
+SINGULAR = 1e-6  # step 5: sigma_min / sigma_max of J in the singular configuration
+OFF_LINE_MM = 10.0  # step 5: P1 stops centimetres from L [mm]
+
+
+def _on_their_lines(loop, points: int) -> bool:
+    """The first ``points`` tool points end within ON_LINE_MM of their lines."""
+    rows = loop.recorder.rows
+    return all(
+        bool(rows[f"P{i}_to_line_mm"]) and rows[f"P{i}_to_line_mm"][-1] < ON_LINE_MM
+        for i in range(1, points + 1)
+    )
+
+
 STEPS = (
     Step(
         "Colinear in both images",
@@ -50,7 +64,9 @@ STEPS = (
         "each camera sees.",
         "Press Play (task = 2-DOF): both magenta segments shrink to nothing, and the 3D distance "
         "of P1 from L falls below 0.01 mm.",
-        lambda loop, p: _done(loop, p, Task.TWO_DOF),
+        lambda loop, p: _done(loop, p, Task.TWO_DOF) and _on_their_lines(loop, 1),
+        setup={},
+        tries={},
     ),
     Step(
         "Two planes make a line",
@@ -63,21 +79,27 @@ STEPS = (
         "about the noise's size over the sine of that angle.",
         "Open the calibration errors folder, set e.g. a 10 % focal error and a 3° camera "
         "rotation, then Reset and Play: P1 still ends on L to a few µm.",
-        lambda loop, p: calibration_off(p) and loop.converged,
+        lambda loop, p: calibration_off(p) and loop.converged and _on_their_lines(loop, 1),
+        setup={},
+        tries={"focal_error_pct": 10.0, "camera_rotation_error_deg": 3.0},
     ),
     Step(
         "Four degrees of freedom",
         "Stack a second task, P2 (teal) to the same L: four rows in (58), and J (59) has rank "
         "4. The rod lies along the line; sliding along it and turning about it stay free.",
         "Set task = 4-DOF and play: both tool points reach L.",
-        lambda loop, p: _done(loop, p, Task.FOUR_DOF),
+        lambda loop, p: _done(loop, p, Task.FOUR_DOF) and _on_their_lines(loop, 2),
+        setup={},
+        tries={"task": "4-DOF"},
     ),
     Step(
         "A rigid positioning",
         "A third task, P3 (the crossbar, orange) to a second line M through S3 and S4 (violet), "
         "fixes the slide and the turn: six rows, rank 6, one pose.",
         "Set task = 6-DOF and play: the tool comes to rest with all three points on their lines.",
-        lambda loop, p: _done(loop, p, Task.SIX_DOF),
+        lambda loop, p: _done(loop, p, Task.SIX_DOF) and _on_their_lines(loop, 3),
+        setup={},
+        tries={"task": "6-DOF"},
     ),
     Step(
         "The singular configuration",
@@ -89,7 +111,13 @@ STEPS = (
         "observed.",
         "Set line_tilt_deg = 0 (the line folder) and play task 2-DOF: the image errors go to "
         "zero, yet P1 stops centimetres from L.",
-        lambda loop, p: p["line_tilt_deg"] == 0.0 and _done(loop, p, Task.TWO_DOF),
+        lambda loop, p: (
+            p["line_tilt_deg"] == 0.0
+            and _done(loop, p, Task.TWO_DOF)
+            and loop.recorder.rows["sigma_ratio"][-1] < SINGULAR
+            and loop.recorder.rows["P1_to_line_mm"][-1] > OFF_LINE_MM
+        ),
         setup={},
+        tries={"line_tilt_deg": 0.0, "task": "2-DOF"},
     ),
 )

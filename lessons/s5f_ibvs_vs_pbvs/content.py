@@ -8,7 +8,14 @@ from app.course.lesson import Choice, Equation, Param, Step, borrow_param
 from app.course.runs import ibvs as ibvs_run
 from app.course.runs import pbvs as pbvs_run
 from app.course.runs.pbvs import CAL
-from lessons.s5f_ibvs_vs_pbvs.measure import ibvs_home_pbvs_off
+from app.sim.pose_loop import chord_deviation
+from lessons.s5f_ibvs_vs_pbvs.measure import (
+    GOAL_MM,
+    final_distances_mm,
+    hand_paths,
+    ibvs_home_pbvs_off,
+    image_straightness,
+)
 
 ID = "5f-ibvs-vs-pbvs"
 LABELS = ("IBVS", "PBVS")
@@ -98,6 +105,15 @@ EQUATIONS = (
 )  # fmt: skip
 
 
+def _straight_where_said(pair) -> bool:
+    """Step 2's claim: IBVS's image paths are straighter than PBVS's, PBVS's hand path is
+    straighter than IBVS's."""
+    ibvs_hand, pbvs_hand = hand_paths(pair)
+    images_ibvs_straighter = image_straightness(pair.first) > image_straightness(pair.second)
+    hand_pbvs_straighter = chord_deviation(pbvs_hand) < chord_deviation(ibvs_hand)
+    return images_ibvs_straighter and hand_pbvs_straighter
+
+
 STEPS = (
     Step(
         "One start, two laws",
@@ -108,6 +124,8 @@ STEPS = (
         "camera image: orange dots and trails for IBVS, purple for PBVS.",
         "Press play and watch both sets of dots reach the green rings.",
         lambda pair, p: pair.converged,  # both runs: every dot on its ring
+        setup={},
+        tries={},
     ),
     Step(
         "Straight in the image, or straight in space",
@@ -116,7 +134,9 @@ STEPS = (
         "curve in the image. The readout measures both: how far each hand path strays from "
         "its chord, and chord over length of the worst image path.",
         "Play to the end (both converge) and compare the two rows of the readout.",
-        lambda pair, p: pair.converged,
+        lambda pair, p: pair.converged and _straight_where_said(pair),
+        setup={},
+        tries={},
     ),
     Step(
         "A wrong camera mount",
@@ -127,7 +147,14 @@ STEPS = (
         "error.",
         "Set hand_eye_error_mm = 10 and hand_eye_error_deg = 2, and play to the end: IBVS "
         "ends at its goal, PBVS about 10 mm away.",
-        lambda pair, p: p["hand_eye_error_deg"] >= 1.0 and ibvs_home_pbvs_off(pair),
+        lambda pair, p: (
+            p["hand_eye_error_deg"] >= 1.0
+            and ibvs_home_pbvs_off(pair)
+            and abs(final_distances_mm(pair)[1] - p["hand_eye_error_mm"])
+            < 0.3 * p["hand_eye_error_mm"]
+        ),
+        setup={},
+        tries={"hand_eye_error_mm": 10.0, "hand_eye_error_deg": 2.0},
     ),
     Step(
         "A wrong focal length",
@@ -136,6 +163,8 @@ STEPS = (
         "same camera: the focal error changes its path, not its end.",
         "Reset the mount errors to 0 and set focal_error = 0.2; play to the end.",
         lambda pair, p: abs(p["focal_error"]) >= 0.1 and ibvs_home_pbvs_off(pair),
+        setup={},
+        tries={"hand_eye_error_mm": 0.0, "hand_eye_error_deg": 0.0, "focal_error": 0.2},
     ),
     Step(
         "What IBVS must guess: depth",
@@ -143,7 +172,13 @@ STEPS = (
         "Guessing it changes IBVS's speed and path, not where it ends. PBVS gets its depths "
         "from the pose estimate and is not affected.",
         "Set depth = fixed and depth_value = 2 m, and play to the end.",
-        lambda pair, p: p["depth"] == DepthIn.FIXED and pair.first.converged,
+        lambda pair, p: (
+            p["depth"] == DepthIn.FIXED
+            and pair.first.converged
+            and final_distances_mm(pair)[0] < GOAL_MM
+        ),
+        setup={},
+        tries={"depth": "fixed", "depth_value": 2.0},
     ),
     Step(
         "A feature-space trajectory",
@@ -154,6 +189,12 @@ STEPS = (
         "has arrived.",
         "Set depth = true, reference = interpolated and reference_time_s = 8, play to the "
         "end, and compare IBVS's peak camera speed in the readout with the one before.",
-        lambda pair, p: p["reference"] == Reference.INTERPOLATED and pair.first.converged,
+        lambda pair, p: (
+            p["reference"] == Reference.INTERPOLATED
+            and pair.first.converged
+            and pair.first.t >= p["reference_time_s"]
+        ),
+        setup={},
+        tries={"depth": "true", "reference": "interpolated", "reference_time_s": 8.0},
     ),
 )

@@ -25,7 +25,7 @@ from app.course.view import (
     View,
 )
 from app.imaging.render import BACKGROUND, Overlay, TargetRenderer
-from app.sim.pose_loop import ECL, PoseScene, PoseServoLoop, chord_deviation
+from app.sim.pose_loop import BIASED_GOAL_MM, ECL, PoseScene, PoseServoLoop, chord_deviation
 
 TRAIL_SAMPLES = 200  # [samples] of the features' trails drawn in the camera image
 EE_COLOR = (255, 140, 40)
@@ -273,6 +273,15 @@ class PoseView:
             f"true error: ‖t‖ = {1e3 * np.linalg.norm(true[:3, 3]):.3f} mm, "
             f"θ = {np.degrees(geo.rotation_angle(true[:3, :3])):.4f}°"
         )
+        bias = loop.goal_bias_mm()
+        if bias > BIASED_GOAL_MM:
+            why = (
+                ": the believed camera biases the pose estimate, and PBVS goes where the "
+                "estimate says (IV-B)"
+                if loop.calibration_believed_wrong()
+                else ": the estimate is off (noise)"
+            )
+            lines.append(f"the goal the law drives to, ê\\*, is {bias:.1f} mm from e\\*{why}")
         path = PoseView.ee_path(loop)
         if len(path) > 2:
             lines.append(
