@@ -13,6 +13,7 @@ from app.ui.plots import LivePlots
 class FakeChart:
     def __init__(self, data):
         self.data = data
+        self.visible = True  # retired charts are hidden at once, removed a little later
         self.removed = False
 
     def remove(self) -> None:
@@ -44,7 +45,7 @@ def test_a_chart_waits_for_two_points_and_is_made_again_after_a_reset() -> None:
     plots.update([_plot(30)])
     assert len(gui.made) == 1 and len(gui.made[0].data[0]) == 30
     plots.update([_plot(0)])  # Reset: the run starts again
-    assert gui.made[0].removed and not plots.charts
+    assert not gui.made[0].visible and not plots.charts
     plots.update([_plot(3)])
     assert len(gui.made) == 2 and len(gui.made[1].data[0]) == 3
 
@@ -59,4 +60,15 @@ def test_a_plot_of_zeros_says_so_and_gets_a_range() -> None:
     assert key[3] == "speed (all zero so far)" and key[1] == (-1.0, 1.0)
     plots.update([Plot("speed", x, (("v", np.array([0, 0, 0.5, 1, 2.0])),))])
     ((key, _),) = plots.charts.values()
-    assert key[3] == "speed" and key[1] is None and gui.made[0].removed  # made again
+    assert key[3] == "speed" and key[1] is None and not gui.made[0].visible  # made again
+
+
+def test_a_series_that_starts_unmeasured_gets_the_range_of_its_values() -> None:
+    """uPlot's automatic range starts at a series' first value: a NaN there blanks the chart."""
+    from app.ui.plots import ranged_if_gap_first
+
+    gap_first = Plot("error", np.arange(4.0), [("e", np.array([np.nan, 1.0, 3.0, 2.0]))])
+    ranged = ranged_if_gap_first(gap_first)
+    assert ranged.y_range is not None and ranged.y_range[0] < 1.0 and ranged.y_range[1] > 3.0
+    measured = Plot("error", np.arange(3.0), [("e", np.array([1.0, np.nan, 2.0]))])
+    assert ranged_if_gap_first(measured) is measured  # a gap later does not blank it

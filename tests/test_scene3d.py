@@ -6,7 +6,7 @@ from unittest.mock import MagicMock
 
 import numpy as np
 
-from app.course.view import CameraView, TexturedPlane, View
+from app.course.view import CameraView, Polyline, TexturedPlane, View
 from app.ui.scene3d import SceneView
 
 
@@ -39,3 +39,19 @@ def test_a_camera_is_made_again_only_when_its_model_changes() -> None:
     assert client.scene.add_camera_frustum.call_count == 1
     scene.update(_view(texture, fov=0.7))
     assert client.scene.add_camera_frustum.call_count == 2
+
+
+def test_a_path_is_sent_again_only_when_its_points_change(monkeypatch) -> None:
+    """A previous run's ghost trail does not change: it is sent once, not every SLOW_PERIOD."""
+    clock = [0.0]
+    monkeypatch.setattr("app.ui.scene3d.time.monotonic", lambda: clock[0])
+    client = MagicMock()
+    scene = SceneView(client, arm=None)
+    path = np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0.1, 0]])
+    for _ in range(4):
+        clock[0] += 1.0  # past SLOW_PERIOD every time
+        scene.update(View(lines=[Polyline("ghost", path.copy())]))
+    assert client.scene.add_line_segments.call_count == 1
+    clock[0] += 1.0
+    scene.update(View(lines=[Polyline("ghost", np.vstack([path, [[0.3, 0.1, 0]]]))]))
+    assert client.scene.add_line_segments.call_count == 2

@@ -9,6 +9,7 @@ next, so the UI updates it in place; a name that disappears is removed. Poses ar
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +19,7 @@ __all__ = [
     "CameraView",
     "Frame",
     "ImagePanel",
+    "ImageTrail",
     "Plot",
     "PointSet",
     "Polyline",
@@ -73,12 +75,17 @@ class ArrowSet:
 
 @dataclass
 class Polyline:
-    """A path through ``points_world`` (M,3), e.g. a trail."""
+    """A path through ``points_world`` (M,3), e.g. a trail.
+
+    ``trail``: the path the run has traced so far (a camera's or a tool's), which the run's
+    ghost keeps when the next run starts; geometry (a rod, a ray, an outline) is not a trail.
+    """
 
     name: str
     points_world: np.ndarray
     color: Color = (255, 140, 40)
     thickness: float = 0.004  # [m]
+    trail: bool = False
 
 
 @dataclass
@@ -92,12 +99,27 @@ class TexturedPlane:
 
 
 @dataclass
+class ImageTrail:
+    """A path drawn in an image panel: pixels (M,2) [px], oldest first, and its colour."""
+
+    points_px: np.ndarray
+    color: Color
+
+
+@dataclass
 class ImagePanel:
-    """An image shown in the panel (a camera's view, a projection, a diagram)."""
+    """An image shown in the panel (a camera's view, a projection, a diagram).
+
+    ``trails``: the run's paths the image draws (what the run's ghost keeps). ``ghosted``:
+    draws the same image again with another run's trails under its marks (as given: the
+    caller fades them), or None if the image cannot show a ghost.
+    """
 
     name: str
     image_rgb: np.ndarray
     caption: str = ""
+    trails: tuple[ImageTrail, ...] = ()
+    ghosted: Callable[[tuple[ImageTrail, ...]], np.ndarray] | None = None
 
 
 @dataclass
@@ -105,6 +127,8 @@ class Plot:
     """A live plot: one x and named series, all the same length.
 
     Each series is ``(label, values)`` or ``(label, values, color)`` with an RGB colour.
+    ``ghost_series`` (the same form, on the same x, NaN where it has no sample) are an
+    earlier run's, drawn faded and dashed as "(previous run)".
     """
 
     name: str
@@ -113,6 +137,7 @@ class Plot:
     x_label: str = "t [s]"
     log_y: bool = False
     y_range: tuple[float, float] | None = None  # fixed y limits; None: fit to the data
+    ghost_series: tuple[tuple, ...] = ()
 
 
 @dataclass

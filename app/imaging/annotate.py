@@ -1,5 +1,5 @@
-"""Drawings on synthetic camera images (OpenCV): a blank sensor, wire frames, segments, dots,
-a cross and text, all anti-aliased.
+"""Drawings on synthetic camera images (OpenCV): a blank sensor, wire frames, segments, paths
+(solid or dashed), dots, a cross and text, all anti-aliased.
 
 Pixel coordinates are OpenCV's (the centre of pixel (i, j) is at (i, j)); points given as
 floats are drawn with sub-pixel precision (:data:`SHIFT` fractional bits) unless said
@@ -19,6 +19,7 @@ __all__ = [
     "draw_cross",
     "draw_dots",
     "draw_edges",
+    "draw_path",
     "draw_principal_point",
     "draw_segments",
     "draw_text",
@@ -29,6 +30,7 @@ __all__ = [
 SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
 SUB = 1 << SHIFT
 FONT = cv2.FONT_HERSHEY_SIMPLEX
+FAR_PX = 1e5  # [px] points farther than this from the origin are not drawn (int32 overflow)
 Color = tuple[int, int, int]
 
 
@@ -86,6 +88,35 @@ def draw_segments(
             a = tuple(np.round(p).astype(int).tolist())
             b = tuple(np.round(q).astype(int).tolist())
             cv2.line(image, a, b, color, thickness, cv2.LINE_AA)
+
+
+def draw_path(
+    image: np.ndarray,
+    points_px: np.ndarray,
+    color: Color,
+    thickness: int = 1,
+    dash_px: float | None = None,
+) -> None:
+    """The path through ``points_px`` (M,2) [px], in order; non-finite and far points
+    (beyond :data:`FAR_PX`) are left out. ``dash_px``: dashes and gaps of this length along
+    the path (a resampling every third of a dash, in one OpenCV call); None: solid."""
+    path = np.asarray(points_px, dtype=float).reshape(-1, 2)
+    path = path[np.all(np.isfinite(path), axis=1) & np.all(np.abs(path) < FAR_PX, axis=1)]
+    if len(path) < 2:
+        return
+    if dash_px is None:
+        poly = np.round(path * SUB).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(image, [poly], False, color, thickness, cv2.LINE_AA, SHIFT)
+        return
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])  # [px]
+    s = np.arange(0.0, arc[-1], dash_px / 3.0)
+    if len(s) < 2:
+        return
+    q = np.column_stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])])
+    on = (np.floor(s[:-1] / dash_px) % 2) == 0  # segment j starts in a dash, not a gap
+    pieces = np.round(np.stack([q[:-1][on], q[1:][on]], axis=1) * SUB).astype(np.int32)
+    if len(pieces):
+        cv2.polylines(image, list(pieces), False, color, thickness, cv2.LINE_AA, SHIFT)
 
 
 def draw_dots(image: np.ndarray, points_px: np.ndarray, color: Color, radius_px: float) -> None:

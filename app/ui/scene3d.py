@@ -2,12 +2,16 @@
 
 Each view item has a name; an item seen again is updated in place, one that disappears is
 removed. Poses move at every view; images on frustums, point sets, arrows and paths, which
-cost more to send, are refreshed at most every :data:`SLOW_PERIOD`. World z is up.
+cost more to send, are refreshed at most every :data:`SLOW_PERIOD`, and only when their data
+changed (a previous run's ghost trail is sent once). World z is up. The student's view follows
+what the view is about when it leaves the frame (:mod:`app.ui.follow`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import re
+import threading
 import time
 import zlib
 
@@ -16,6 +20,7 @@ import numpy as np
 from app.course.view import ArrowSet, CameraView, Frame, PointSet, Polyline, TexturedPlane, View
 from app.ui.arm3d import ArmView, ArmVisual
 from app.ui.convert import wxyz_position
+from app.ui.follow import ViewerPose, ViewFollower, subject_points
 
 __all__ = ["VIEWPOINT", "SceneView"]
 
@@ -31,6 +36,13 @@ def _fingerprint(image: np.ndarray) -> tuple:
     return (image.shape, zlib.crc32(np.ascontiguousarray(image).data))
 
 
+def _data_key(item) -> tuple:
+    """What a point set, arrow set or path is drawn from (its arrays by content)."""
+    return tuple(
+        _fingerprint(np.asarray(v)) if isinstance(v, np.ndarray) else v for v in vars(item).values()
+    )
+
+
 def _node(kind: str, name: str) -> str:
     return f"/{kind}/" + re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
@@ -39,6 +51,7 @@ class SceneView:
     """Draws views into the scene of ``client`` (one browser tab)."""
 
     def __init__(self, client, arm: ArmVisual | None):
+        self.client = client
         self.scene = scene = client.scene
         scene.set_up_direction("+z")
         scene.configure_default_lights(cast_shadow=False)  # shadows halve software-WebGL rates
@@ -48,8 +61,16 @@ class SceneView:
         self.keys: dict[str, tuple] = {}  # what each handle was made from (re-made if changed)
         self._next_slow = 0.0
         self._next_image = 0.0
+        self.follower = ViewFollower()
+        self.follows = True  # False: the student's view is never moved
+        self._run: tuple | None = None  # (lesson id, revision) of the latest view
+        self._following = threading.Lock()  # the runner's thread and a held-back jump's timer
+        self._subject = np.zeros((0, 3))  # what the latest view is about
+        self._later: threading.Timer | None = None  # a jump held back by the period
 
-    def update(self, view: View) -> None:
+    def update(self, view: View, run: tuple | None = None) -> None:
+        """Draw ``view``; ``run`` names its run, ``(lesson id, revision)``: a new lesson
+        frames its subject, a new run puts back a view the follower moved."""
         now = time.monotonic()
         slow = now >= self._next_slow
         images = now >= self._next_image
@@ -91,6 +112,73 @@ class SceneView:
             self.handles.pop(node).remove()
             self.keys.pop(node, None)
             self.keys.pop(node + "#img", None)
+        if self.follows:
+            self._follow(view, run, now)
+
+    # --- the student's view ---------------------------------------------------------------
+    def viewer(self) -> ViewerPose | None:
+        """The student's view now, or None before the browser has reported it."""
+        camera = self.client.camera
+        try:
+            vectors = [
+                np.asarray(v, dtype=float)
+                for v in (camera.position, camera.look_at, camera.up_direction)
+            ]
+            fov, aspect = float(camera.fov), float(camera.aspect)
+        except (AssertionError, ZeroDivisionError, TypeError, ValueError):
+            return None  # viser asserts until the browser's first report
+        if any(v.shape != (3,) or not np.isfinite(v).all() for v in vectors):
+            return None
+        if not (0.0 < fov < np.pi and 0.0 < aspect < 100.0):
+            return None
+        position, look_at, up = (tuple(float(c) for c in v) for v in vectors)
+        return ViewerPose(position, look_at, up, fov, aspect)
+
+    def set_viewer(self, pose: ViewerPose) -> None:
+        camera = self.client.camera
+        atomic = getattr(self.client, "atomic", contextlib.nullcontext)
+        with atomic():
+            camera.position = pose.position  # moves look_at along: set it after
+            camera.look_at = pose.look_at
+
+    def _follow(self, view: View, run: tuple | None, now: float) -> None:
+        with self._following:
+            self._subject = subject_points(view)
+            pose = self.viewer()
+            if pose is None or np.allclose(pose.position, pose.look_at):  # no direction yet
+                return
+            if run is not None and run != self._run:
+                new_lesson = self._run is None or run[0] != self._run[0]
+                self._run = run
+                if new_lesson:
+                    self.follower.new_lesson()
+                elif (home := self.follower.new_run(pose, self._subject, now)) is not None:
+                    self.set_viewer(home)
+                    return
+            self._check(pose, now)
+
+    def _check(self, pose: ViewerPose, now: float) -> None:
+        """Move the view if the follower says so, or come back when a held-back jump is due."""
+        new = self.follower.check(pose, self._subject, now)
+        if new is not None:
+            self.set_viewer(new)
+            return
+        wait = self.follower.wait_s(pose, self._subject, now)
+        if wait is not None and (self._later is None or not self._later.is_alive()):
+            self._later = threading.Timer(wait + 0.05, self._follow_later)
+            self._later.daemon = True
+            self._later.start()
+
+    def _follow_later(self) -> None:
+        """A held-back jump, made with the latest view's subject (no view may come again)."""
+        with self._following:
+            pose = self.viewer()
+            if not self.follows or pose is None or np.allclose(pose.position, pose.look_at):
+                return
+            try:
+                self._check(pose, time.monotonic())
+            except Exception:  # the tab may have gone: nothing to follow
+                return
 
     def _keep(self, seen: set[str], kind: str, name: str, key: tuple, make, item) -> str:
         """The node of a lasting item: made once, made again when ``key`` changes."""
@@ -105,11 +193,16 @@ class SceneView:
         return node
 
     def _slow(self, seen: set[str], slow: bool, kind: str, name: str, make, item) -> None:
-        """An item sent whole, at most every SLOW_PERIOD (and at once when new)."""
+        """An item sent whole, at once when new, then at most every SLOW_PERIOD and only if
+        its data changed."""
         node = _node(kind, name)
         seen.add(node)
-        if slow or node not in self.handles:
+        if node in self.handles and not slow:
+            return
+        key = _data_key(item)
+        if node not in self.handles or self.keys.get(node) != key:
             self.handles[node] = make(node, item)
+            self.keys[node] = key
 
     # --- how each kind of item is made (viser calls) -----------------------------------
     def _make_frame(self, node: str, f: Frame):

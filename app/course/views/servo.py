@@ -2,11 +2,15 @@
 
 3D: the arm, the hand and camera frames, the camera frustum with its image, the goal camera as
 a green ghost, the textured target and its points, the camera's trail. Panel: the camera image
-with current features (dots), desired ones (rings), their trails and the error vectors; plots
-of the error norm (log scale), the velocity screw and the depths.
+with current features (dots), desired ones (rings), their trails and the error vectors (the
+trails also as data, and the image drawn again on demand with a previous run's trails under
+its marks: see :class:`~app.course.view.ImagePanel`); plots of the error norm (log scale), the
+velocity screw and the depths.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -14,13 +18,16 @@ from app.course.view import (
     CameraView,
     Frame,
     ImagePanel,
+    ImageTrail,
     Plot,
     PointSet,
     Polyline,
     TexturedPlane,
     View,
 )
-from app.imaging.render import Overlay, TargetRenderer
+from app.course.views.trails import feature_trails, under_marks
+from app.imaging.render import TRAIL, Overlay
+from app.imaging.target_layers import LayeredTargetRenderer, TargetLayer
 
 __all__ = ["ServoView"]
 
@@ -28,6 +35,7 @@ __all__ = ["ServoView"]
 CAMERA_COLOR = (255, 140, 40)  # orange, as the current features in the image
 GOAL_COLOR = (60, 190, 60)  # green, as the desired features
 VELOCITY_LABELS = ("Tx [m/s]", "Ty [m/s]", "Tz [m/s]", "Ωx [rad/s]", "Ωy [rad/s]", "Ωz [rad/s]")
+TRAIL_RGB = TRAIL[::-1]  # the features' trails in the camera image
 
 
 class ServoView:
@@ -43,7 +51,7 @@ class ServoView:
         if loop is not self.loop:
             self.loop = loop
             scene = loop.world
-            self.renderer = TargetRenderer(scene.camera.intrinsics, scene.points_target)
+            self.renderer = LayeredTargetRenderer(scene.camera.intrinsics, scene.points_target)
             self.texture_rgb = np.ascontiguousarray(self.renderer.texture[:, :, ::-1])
         return self.view()
 
@@ -54,7 +62,8 @@ class ServoView:
         rec = loop.recorder
         intrinsics = scene.camera.intrinsics
         T_world_cam = device.T_world_cam()
-        image = self.image()
+        panel = self.image_panel()
+        image = panel.image_rgb
         cameras = [
             CameraView("camera", T_world_cam, intrinsics.fov_y_rad, intrinsics.aspect,
                        CAMERA_COLOR, image)
@@ -80,7 +89,7 @@ class ServoView:
             ],
             cameras=cameras,
             points=[PointSet("target points", self._points_world())],
-            lines=[Polyline("camera path", self._camera_path(), CAMERA_COLOR)],
+            lines=[Polyline("camera path", self._camera_path(), CAMERA_COLOR, trail=True)],
             planes=[
                 TexturedPlane(
                     "target plane",
@@ -90,7 +99,7 @@ class ServoView:
                 )
             ],  # fmt: skip
             arm_q=np.array(device.q, dtype=float) if device.q.size else None,
-            images=[ImagePanel("camera image", image)],
+            images=[panel],
             plots=[
                 Plot(
                     "feature error ‖f_d − f‖ [px] (log scale)",
@@ -113,10 +122,11 @@ class ServoView:
         )
 
     def error_now(self) -> float:
-        """||f_d - f|| [px]: of the latest sample, or before the first at the current pose
-        (NaN when a point is behind the camera there: it has no image)."""
+        """||f_d - f|| [px] at the camera's current pose, the one the 3D view and the status
+        line's t show (the sample about to be taken sees it, noise aside); the run's last
+        sample if it converged there (NaN when a point is behind the camera: no image)."""
         errors = self.loop.recorder.rows["error_norm"]
-        if errors:
+        if errors and self.loop.converged:
             return float(errors[-1])
         proj = self.loop.world.observe().projection
         if proj.behind.any():
@@ -151,19 +161,24 @@ class ServoView:
         return np.concatenate([T_world_cams[:, :3, 3], now])
 
     def image(self) -> np.ndarray:
-        """The camera image with overlays, RGB.
+        """The camera image with overlays, RGB (:meth:`image_panel`'s)."""
+        return self.image_panel().image_rgb
 
-        While the run goes on it is the image of the latest sample with the features the
-        controller measured in it; before the first sample, or after a failure, it is the
-        image at the camera's current pose with the true projections (so a feature that left
-        the image, or a point behind the camera, is shown where it went).
+    def image_panel(self) -> ImagePanel:
+        """The camera image with overlays (RGB), its feature trails as data, and how to draw
+        it again with another run's trails under its marks.
+
+        It is the image at the camera's current pose (the one the 3D view and the status
+        line's t show) with the true projections, so a feature that left the image, or a
+        point behind the camera, is shown where it went; the trails are what the controller
+        measured. A converged run shows its last sample (it did not act on it).
         """
         loop = self.loop
         rec = loop.recorder
         desired = loop.law.controller.desired_px
         n = desired.shape[0]
         failed = loop.stopped and not loop.converged
-        if len(rec) and not failed:
+        if len(rec) and loop.converged:
             T_cam_target = rec.rows["T_cam_target"][-1]
             features = np.asarray(rec.rows["features_px"][-1]).reshape(n, 2)
         else:
@@ -172,7 +187,23 @@ class ServoView:
         trails = rec.latest("features_px").reshape(-1, n, 2)  # the whole run's paths
         message = loop.stop_reason if failed else ""
         overlay = Overlay(features, desired, trails, message)
-        return self.renderer.render(T_cam_target, overlay)[:, :, ::-1]
+        layer = self.renderer.target_layer(T_cam_target)
+        return ImagePanel(
+            "camera image",
+            self.renderer.with_marks(layer, overlay)[:, :, ::-1],
+            trails=feature_trails(trails, TRAIL_RGB),
+            ghosted=functools.partial(_with_trails_under, self.renderer, layer, overlay),
+        )
+
+
+def _with_trails_under(
+    renderer: LayeredTargetRenderer,
+    layer: TargetLayer,
+    overlay: Overlay,
+    trails: tuple[ImageTrail, ...],
+) -> np.ndarray:
+    """The image of ``layer`` and ``overlay`` with ``trails`` under the marks, RGB."""
+    return renderer.with_marks(layer, overlay, under_marks(trails))[:, :, ::-1]
 
 
 def _inverse_all(T: np.ndarray) -> np.ndarray:
