@@ -1,4 +1,5 @@
-"""The ``vservo`` command: ``serve | lessons | run | check | bench``.
+"""The ``vservo`` command: ``serve | lessons | run | check | bench``; ``run`` also writes a
+video (``--video``) and a PNG of the plots (``--plots``) for slides.
 
 Bad input (an unknown lesson or parameter, a value out of range, an unwritable output) is one
 clear line on stderr and exit status 2, never a traceback.
@@ -7,6 +8,7 @@ clear line on stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -16,6 +18,7 @@ from pathlib import Path
 
 from app import __version__
 
+MAX_FRAMES = 3000  # app.course.video.MAX_FRAMES (the CLI imports the course lazily)
 EXIT_FAILED = 1  # a check failed
 EXIT_USAGE = 2  # bad input
 
@@ -59,6 +62,26 @@ def _parser() -> argparse.ArgumentParser:
         help="set a parameter (repeatable); `vservo run ID --help-params` lists them",
     )
     run.add_argument("--out", metavar="FILE", help="write the trace (.npz or .csv)")
+    run.add_argument(
+        "--video",
+        metavar="FILE.mp4",
+        help="write the run as a video: the images with their captions, the plots beside them",
+    )
+    run.add_argument(
+        "--fps",
+        type=float,
+        metavar="N",
+        help="with --video: frames a second (default: real time at one frame per sample; "
+        "a sweep: 4)",
+    )
+    run.add_argument(
+        "--every",
+        type=int,
+        metavar="N",
+        help=f"with --video: one frame every N samples (default 1; longer runs than "
+        f"{MAX_FRAMES} samples: as many as keep the video under {MAX_FRAMES} frames)",
+    )
+    run.add_argument("--plots", metavar="FILE.png", help="write the plots of the end as a PNG")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.add_argument("--help-params", action="store_true", help="list the lesson's parameters")
 
@@ -174,18 +197,24 @@ def _parse_settings(lesson, settings: list[str]) -> dict:
 
 
 def _check_out(out: str | None) -> Path | None:
-    if out is None:
+    return _writable("--out", out, (".npz", ".csv"), "a trace is written as .npz or .csv")
+
+
+def _writable(option: str, value: str | None, suffixes: tuple[str, ...], said: str) -> Path | None:
+    """The path ``value`` of ``option`` if a file can be written there (checked before the
+    run, so a long run does not end in an error); :class:`UsageError` says why not."""
+    if value is None:
         return None
-    path = Path(out)
-    if path.suffix not in (".npz", ".csv"):
-        raise UsageError(f"--out {out}: a trace is written as .npz or .csv")
+    path = Path(value)
+    if path.suffix not in suffixes:
+        raise UsageError(f"{option} {value}: {said}")
     parent = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
-        raise UsageError(f"--out {out}: is a directory")
+        raise UsageError(f"{option} {value}: is a directory")
     if not parent.is_dir():
-        raise UsageError(f"--out {out}: the directory {parent} does not exist")
+        raise UsageError(f"{option} {value}: the directory {parent} does not exist")
     if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise UsageError(f"--out {out}: not writable")
+        raise UsageError(f"{option} {value}: not writable")
     return path
 
 
@@ -214,14 +243,18 @@ def _run(args) -> int:
         return 0
     params = _parse_settings(lesson, args.settings)
     out = _check_out(args.out)
+    video_path, plots_path = _check_slides(args)
     try:
         loop = lesson.start(params)
     except ParamError as err:
         raise UsageError(str(err)) from None
-    if hasattr(loop, "progress"):
-        _run_with_progress(loop)
-    else:
-        loop.run()
+    video = _start_video(args, lesson, params, loop, video_path)
+    drive = _run_with_progress if hasattr(loop, "progress") else (lambda loop: loop.run())
+    try:
+        with video.watching(loop) if video else contextlib.nullcontext():
+            drive(loop)
+    finally:  # Ctrl-C: the frames so far are a playable video
+        summary = _finish_video(video, loop)
     trace = loop.trace()  # every lesson's record is one Trace (.npz or .csv)
     metrics = loop.metrics()
     if out is not None:
@@ -231,6 +264,8 @@ def _run(args) -> int:
             raise UsageError(f"--out {out}: {err.strerror or err}") from None
         except ValueError as err:  # a suffix this lesson's record cannot be written as
             raise UsageError(f"--out {out}: {err}") from None
+    if plots_path is not None:
+        _write_plots(lesson, params, loop, plots_path)
     if args.json:
         print(
             json.dumps(
@@ -239,6 +274,8 @@ def _run(args) -> int:
                     "params": params,
                     "metrics": _jsonable(metrics),
                     "out": str(out) if out else None,
+                    "video": _video_json(summary),
+                    "plots": str(plots_path) if plots_path else None,
                 }
             )
         )
@@ -248,7 +285,101 @@ def _run(args) -> int:
             print(f"  {key:<26} {_fmt(value)}")
         if out is not None:
             print(f"  {'trace':<26} {out}")
+        if summary is not None:
+            print(f"  {'video':<26} {summary.describe()}")
+        if plots_path is not None:
+            print(f"  {'plots':<26} {plots_path}")
     return 0
+
+
+def _check_slides(args) -> tuple[Path | None, Path | None]:
+    """The --video and --plots paths, and --fps / --every checked, before anything runs."""
+    if args.video is None:
+        for option, value in (("--fps", args.fps), ("--every", args.every)):
+            if value is not None:
+                raise UsageError(f"{option} goes with --video FILE.mp4")
+    if args.fps is not None and not (math.isfinite(args.fps) and 0.1 <= args.fps <= 120):
+        raise UsageError(f"--fps {args.fps:g}: expected 0.1 to 120 frames a second")
+    if args.every is not None and args.every < 1:
+        raise UsageError(f"--every {args.every}: expected 1 or more samples a frame")
+    video = _writable("--video", args.video, (".mp4",), "a video is written as .mp4")
+    plots = _writable("--plots", args.plots, (".png",), "the plots are written as .png")
+    return video, plots
+
+
+def _start_video(args, lesson, params, loop, path: Path | None):
+    """The recording of the run (its first frame drawn), or None without --video."""
+    if path is None:
+        return None
+    from app.course.video import RunVideo, frame_stride, run_title
+    from app.imaging.video_file import VideoError
+
+    if not getattr(loop, "animated", True):
+        also = " (--plots FILE.png saves its plots)" if loop.view().plots else ""
+        raise UsageError(
+            f"--video: {lesson.id} is a scene without time: it changes only when its "
+            f"parameters do, so a run has nothing to record{also}"
+        )
+    every = args.every or frame_stride(lesson, params, loop)
+    on_frame = _frame_counter() if sys.stderr.isatty() else None
+    try:
+        return RunVideo(loop, path, run_title(lesson, params), args.fps, every, on_frame)
+    except VideoError as err:
+        raise UsageError(f"--video {path}: {err}") from None
+
+
+def _finish_video(video, loop):
+    """The end frame written and the file completed; what was written (None: no video)."""
+    if video is None:
+        return None
+    from app.imaging.video_file import VideoError
+
+    try:
+        return video.finish(loop)
+    except VideoError as err:
+        raise UsageError(f"--video {video.slides.path}: {err}") from None
+    finally:
+        if video.on_frame is not None:
+            print("\r\033[K", end="", file=sys.stderr, flush=True)  # the counter's line
+
+
+def _frame_counter():
+    """``on_frame(frames)`` that keeps one line on the terminal up to date (a frame costs
+    tens of milliseconds: a long run's video takes a while)."""
+
+    def on_frame(frames: int) -> None:
+        if frames % 10 == 0:
+            print(f"\r  video: {frames} frames", end="", file=sys.stderr, flush=True)
+
+    return on_frame
+
+
+def _write_plots(lesson, params, loop, path: Path) -> None:
+    from app.course.video import plots_frame, run_title, status_line
+    from app.imaging.slide import save_png
+
+    view = loop.view()
+    if not view.plots:
+        raise UsageError(f"--plots: {lesson.id} shows no plots")
+    image = plots_frame(view, run_title(lesson, params), status_line(loop, view))
+    try:
+        save_png(path, image)
+    except OSError as err:
+        raise UsageError(f"--plots {path}: {err.strerror or err}") from None
+
+
+def _video_json(summary) -> dict | None:
+    if summary is None:
+        return None
+    return {
+        "path": str(summary.path),
+        "frames": summary.frames,
+        "width": summary.size_px[0],
+        "height": summary.size_px[1],
+        "fps": summary.fps,
+        "codec": summary.codec,
+        "taken": summary.taken,
+    }
 
 
 def _run_with_progress(loop):

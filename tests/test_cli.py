@@ -67,6 +67,13 @@ def test_run_table_and_trace_files(tmp_path, capsys) -> None:
         (["run", "5d-resolved-rate", "--out", "/nonexistent/dir/t.npz"], "does not exist"),
         (["run", "5d-resolved-rate", "--out", "trace.txt"], ".npz or .csv"),
         (["check", "no-such-lesson"], "no lesson"),
+        (["run", "5d-resolved-rate", "--video", "/nonexistent/dir/run.mp4"], "does not exist"),
+        (["run", "5d-resolved-rate", "--video", "run.avi"], "a video is written as .mp4"),
+        (["run", "5d-resolved-rate", "--plots", "plots.jpg"], "plots are written as .png"),
+        (["run", "5d-resolved-rate", "--fps", "10"], "--fps goes with --video"),
+        (["run", "5d-resolved-rate", "--video", "r.mp4", "--fps", "0"], "expected 0.1 to 120"),
+        (["run", "5d-resolved-rate", "--video", "r.mp4", "--every", "0"], "1 or more samples"),
+        (["run", "5d-resolved-rate", "--video", "r.mp4", "--plots", "r.mp4"], ".png"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args, message, capsys) -> None:
@@ -158,3 +165,48 @@ def test_serve_set_needs_a_lesson_and_checks_its_values() -> None:
     assert alone.returncode == 2 and "--set needs --lesson" in alone.stderr
     bad = vservo("serve", "--no-browser", "--lesson", "5d-resolved-rate", "--set", "gain=20")
     assert bad.returncode == 2 and "gain=20 is out of range" in bad.stderr
+
+
+def test_run_writes_a_video_and_the_plots_as_typed(tmp_path) -> None:
+    import cv2
+
+    from app.imaging.slide import plots_layout
+
+    video, plots = tmp_path / "run.mp4", tmp_path / "plots.png"
+    done = vservo("run", "5d-resolved-rate", "--set", "robot=ideal", "--video", str(video),
+                  "--every", "40", "--fps", "10", "--plots", str(plots), "--json")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["metrics"]["converged"] is True, "the same run as without a video"
+    said = result["video"]
+    assert said["frames"] == 328 // 40 + 2  # the start, every 40th sample, the end (328)
+    assert said["fps"] == 10 and "every 40 samples" in said["taken"]
+    capture = cv2.VideoCapture(str(video))
+    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == said["frames"]
+    assert (capture.get(cv2.CAP_PROP_FRAME_WIDTH), capture.get(cv2.CAP_PROP_FRAME_HEIGHT)) == (
+        said["width"],
+        said["height"],
+    )
+    assert capture.get(cv2.CAP_PROP_FPS) == 10
+    capture.release()
+    image = cv2.imread(str(plots))
+    w, h = plots_layout(3).size_px  # 5d's three plots
+    assert image.shape == (h, w, 3)
+
+
+def test_a_video_of_a_scene_without_time_is_refused_before_anything_is_written(tmp_path, capsys):
+    video = tmp_path / "still.mp4"
+    assert main(["run", "2c-projection", "--video", str(video)]) == 2
+    err = capsys.readouterr().err
+    assert "scene without time" in err and "--plots FILE.png saves its plots" in err
+    assert not video.exists()
+    assert main(["run", "2a-transforms", "--plots", str(tmp_path / "p.png")]) == 2
+    assert "shows no plots" in capsys.readouterr().err
+
+
+def test_a_video_into_a_file_that_is_a_directory_is_refused_as_typed(tmp_path) -> None:
+    a_file = tmp_path / "file"
+    a_file.write_text("")
+    done = vservo("run", "5d-resolved-rate", "--video", str(a_file / "run.mp4"))
+    assert done.returncode == 2 and "does not exist" in done.stderr
+    assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1
