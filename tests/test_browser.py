@@ -2,8 +2,11 @@
 
 The page loads with its 3D canvas and the lesson panel; Play runs the loop; the gain typed
 into its slider's field reaches the running controller; Reset starts a new run; the lesson
-picker switches lesson; the trace downloads as CSV; a screenshot is saved. State is read on
-the server (the course runs in-process) and on the page, always by polling.
+picker switches lesson; the trace downloads as CSV; a screenshot is saved. At 1400 x 900 the
+camera image, the status line, the run buttons and the current step are all in the window;
+space plays and pauses (not when typed into a field), the right arrow steps, and the button
+under the last step opens the next lesson. State is read on the server (the course runs
+in-process) and on the page, always by polling.
 
 Without /usr/bin/chromium the test is skipped, unless VSERVO_REQUIRE_BROWSER=1 (set by
 .ci/run), where a missing browser is a failure.
@@ -18,11 +21,14 @@ import time
 import pytest
 
 from app.course.lesson import get_lesson
+from app.ui.guide import NEXT, NEXT_LESSON
 from app.ui.server import Course
-from app.ui.session import lesson_label
+from app.ui.session import RUN_BUTTONS, lesson_label
+from app.ui.widgets import param_label
 from tools.chromium import CHROMIUM, launch
 
 TIMEOUT_MS = 60_000  # software WebGL is slow: generous, and every wait polls
+WINDOW = {"width": 1400, "height": 900}  # [px] the window the layout is made for
 
 if not CHROMIUM.exists():
     if os.environ.get("VSERVO_REQUIRE_BROWSER") == "1":
@@ -63,7 +69,8 @@ def playwright():
 
 @pytest.fixture(scope="module")
 def page(playwright, course, tmp_path_factory):
-    context = launch(playwright, tmp_path_factory.mktemp("chromium-profile"), accept_downloads=True)
+    profile = tmp_path_factory.mktemp("chromium-profile")
+    context = launch(playwright, profile, accept_downloads=True, viewport=WINDOW)
     page = context.pages[0] if context.pages else context.new_page()
     page.set_default_timeout(TIMEOUT_MS)
     page.goto(course.url)
@@ -76,6 +83,18 @@ def session_of(course):
     return next(iter(course.sessions.values()))
 
 
+def inside_window(locator) -> bool:
+    """Whether ``locator``'s element is wholly inside the window, as laid out (no scrolling)."""
+    box = locator.bounding_box()
+    return (
+        box is not None
+        and box["x"] >= 0
+        and box["y"] >= 0
+        and box["x"] + box["width"] <= WINDOW["width"]
+        and box["y"] + box["height"] <= WINDOW["height"]
+    )
+
+
 def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     page.locator("canvas").first.wait_for(state="visible")
     page.get_by_text("Step 1 of 8", exact=False).wait_for()
@@ -83,9 +102,30 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     runner = session.runner
     poll(lambda: session.frames_sent >= 1, "the first camera image", page=page)
 
+    # Seen together at 1400 x 900, none scrolled away: the camera image (large enough to read
+    # its marks), the status line, the run buttons and the current step.
+    image = page.get_by_text("camera image", exact=True).locator("xpath=following-sibling::*")
+    image = image.locator("img")
+    status = page.get_by_text("· sample 0 ·", exact=False)
+    step = [page.get_by_text(text, exact=False) for text in ("Step 1 of 8", "Try this:")]
+    buttons = [page.get_by_role("button", name=name, exact=True) for name in RUN_BUTTONS]
+    for what in (image, status, *buttons, *step):
+        assert inside_window(what), f"{what} is outside the 1400 x 900 window"
+    assert image.bounding_box()["width"] >= 400, "the camera image is shrunk"
+
+    # Space plays and pauses; the right arrow takes one sample.
+    page.keyboard.press("Space")
+    poll(lambda: runner.playing and runner.loop.k > 0, "space to play", page=page)
+    page.keyboard.press("Space")
+    poll(lambda: not runner.playing, "space to pause", page=page)
+    k = runner.loop.k
+    page.keyboard.press("ArrowRight")
+    poll(lambda: runner.loop.k == k + 1, "the right arrow to step", page=page)
+    assert not runner.playing
+
     # Play: the loop runs and the status line says so.
     page.get_by_role("button", name="Play").click()
-    poll(lambda: runner.loop.k > 5, "the loop to run", page=page)
+    poll(lambda: runner.loop.k > k + 5, "the loop to run", page=page)
     expect(page.get_by_text("· running", exact=False)).to_be_visible()
 
     # The gain typed into its slider's number field reaches the running controller.
@@ -115,18 +155,44 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     rows = [line for line in saved.read_text().splitlines() if not line.startswith("#")]
     assert rows[0].startswith("t,") and len(rows) == 2
 
+    # A space typed into a text field is text, not Play (the keys count what reached us).
+    start = page.get_by_text(param_label(LESSON.param("start")), exact=True)
+    start = start.locator("xpath=ancestor::div[.//input][1]").locator("input").first
+    start.click()
+    start.press("End")
+    start.press("Space")
+    start.evaluate("element => element.blur()")
+    page.keyboard.press("ArrowRight")
+    poll(lambda: session.keys.pressed["arrowright"] == 2, "the right arrow, again", page=page)
+    assert session.keys.pressed["space"] == 2, "the space typed into a field toggled the run"
+    assert not runner.playing
+
     page.get_by_role("tab", name="Guide").click()
     page.screenshot(path=str(tmp_path / "course.png"))
     assert (tmp_path / "course.png").stat().st_size > 50_000
 
-    # The picker switches lesson: a new runner and a new panel.
+    # Under the last step a button opens the next lesson: a new runner and a new panel, and
+    # the old lesson's figure column is gone.
+    for index in range(1, len(LESSON.steps)):
+        page.get_by_role("button", name=NEXT).click()
+        poll(lambda i=index: session.guide.index == i, f"step {index + 1}", page=page)
+    next_lesson = NEXT_LESSON.format(section=SECOND.section, title=SECOND.title)
+    page.get_by_role("button", name=next_lesson).click()
+    poll(lambda: session.lesson.id == SECOND.id, "the next lesson", page=page)
+    expect(page.get_by_text(SECOND.title, exact=False).first).to_be_visible()
+    expect(page.get_by_text("Step 1 of 8", exact=False)).to_be_visible()
+    expect(page.get_by_text("camera image", exact=True)).to_have_count(1)
+    assert not runner.alive and session.runner.alive
+
+    # The picker switches lesson: back to the first.
+    second = session.runner
     page.get_by_text("Lesson", exact=True).locator("xpath=ancestor::div[.//input][1]").locator(
         "input"
     ).first.click()
-    page.get_by_role("option", name=lesson_label(SECOND)).click()
-    poll(lambda: session.lesson.id == SECOND.id, "the lesson switch", page=page)
-    expect(page.get_by_text(SECOND.title, exact=False).first).to_be_visible()
-    assert not runner.alive and session.runner.alive
+    page.get_by_role("option", name=lesson_label(LESSON)).click()
+    poll(lambda: session.lesson.id == LESSON.id, "the lesson switch", page=page)
+    expect(page.get_by_text(LESSON.title, exact=False).first).to_be_visible()
+    assert not second.alive and session.runner.alive
     page.screenshot(path=str(tmp_path / "switched.png"))
     print(f"screenshots in {tmp_path}")
 

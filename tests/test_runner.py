@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from app.course.lesson import ParamError, get_lesson
-from app.course.runner import LessonRunner, Snapshot
+from app.course.runner import LessonRunner, RateMeter, Snapshot
 
 LESSON = get_lesson("5d-resolved-rate")
 IDEAL = {"robot": "ideal"}  # fast and exact: the runner's logic is under test, not the arm
@@ -219,12 +219,13 @@ def test_a_failing_view_does_not_stop_the_loop(runner) -> None:
 
 
 def test_guided_step_ticks_when_its_condition_is_met(runner) -> None:
-    """Step 1 of 5d asks to press play; it ticks after a few samples, step 2 does not."""
+    """Step 1 of 5d asks to play to convergence; it ticks then, steps 2 and 3 (which ask
+    for a fixed depth and a doubled gain) do not."""
     r = runner()
     r.set_speed(4.0)
     r.play()
     wait_for(lambda: r.test_sink.last.steps_done[0], what="step 1 to tick")
-    assert not any(r.test_sink.last.steps_done[1:])
+    assert not any(r.test_sink.last.steps_done[1:3])
     r.set_step(1)  # depth = fixed and converged
     r.set_param("depth", "fixed")
     r.set_param("depth_value", 2.0)
@@ -300,3 +301,114 @@ def test_a_later_step_ticks_while_the_guide_shows_an_earlier_one() -> None:
         assert runner.current_step == 0 and runner.steps_done[2]
     finally:
         runner.close()
+
+
+# --- speed: honoured where the machine allows, said when it is not ------------------------
+
+
+def _slowed(step_s: float = 0.0, view_s: float = 0.0, lesson=LESSON):
+    """``lesson`` whose loops sleep ``step_s`` [s] in each sample and ``view_s`` in each view
+    (a sleep costs no CPU: the figures hold on a busy machine)."""
+
+    def build(params):
+        loop = lesson.build(params)
+        step, view = loop.step, loop.view
+
+        def slow_step():
+            time.sleep(step_s)
+            return step()
+
+        def slow_view():
+            time.sleep(view_s)
+            return view()
+
+        loop.step, loop.view = slow_step, slow_view
+        return loop
+
+    return dataclasses.replace(lesson, build=build)
+
+
+LONG = {"tolerance_px": 1e-6, "max_steps": 20000}  # no convergence within a test
+
+
+def test_rate_meter_measures_simulated_over_wall_time() -> None:
+    meter = RateMeter(window=2.0, min_span=1.0)
+    assert meter.speed() is None
+    for i in range(31):  # 3 s of wall time at 0.1 s, 0.25 s of simulated time each
+        meter.add(10.0 + 0.1 * i, 0.25 * i)
+        if i == 5:
+            assert meter.speed() is None, "0.5 s of wall time is too short to tell"
+    assert meter.speed() == pytest.approx(2.5)
+    assert meter.points[-1][0] - meter.points[0][0] <= 2.0 + 0.1, "only the window is kept"
+    meter.restart()
+    assert meter.speed() is None
+
+
+def test_a_machine_too_slow_for_the_speed_says_so_in_the_status(runner) -> None:
+    """Samples of 50 ms allow x0.8 of a 40 ms period at most: x4 is not kept and the status
+    says how fast the run goes; x0.25 (6 samples/s) is kept and the status says nothing of
+    speed, nor does it once paused."""
+    r = runner(LONG, lesson=_slowed(step_s=0.05))
+    r.set_speed(4.0)
+    r.play()
+    wait_for(lambda: r.test_sink.last.too_slow, 10, "the status to say the run is slow")
+    snap = r.test_sink.last
+    assert 0.1 < snap.achieved < 1.0, f"x{snap.achieved:.2f}: 50 ms samples give under x0.8"
+    status = snap.status()
+    assert f"running at x{snap.achieved:.1f} of x4 asked" in status, status
+    assert "(this machine is too slow for x4)" in status
+    r.set_speed(0.25)
+    wait_for(lambda: r.test_sink.last.speed == 0.25, what="the new speed")
+    wait_for(lambda: r.test_sink.last.achieved is not None, 10, "a measured speed")
+    wait_for(lambda: not r.test_sink.last.too_slow, 10, "the run to keep x0.25")
+    snap = r.test_sink.last
+    assert snap.achieved > 0.2 and "asked" not in snap.status(), snap.status()
+    r.pause()
+    wait_for(lambda: not r.test_sink.last.playing, what="the pause")
+    assert r.test_sink.last.achieved is None and "asked" not in r.test_sink.last.status()
+
+
+def test_slow_views_are_rationed_so_that_the_samples_keep_the_speed(runner) -> None:
+    """Views of 40 ms at up to 30 per second would leave no time for x4 (100 samples/s):
+    behind schedule a pass takes every sample due, and views take at most a third of the
+    time (before, one view followed every sample and the run kept about x1)."""
+    sink_views = []
+    r = runner(LONG, lesson=_slowed(view_s=0.04))
+    r.sink = lambda snap: sink_views.append(snap.k)
+    r.set_speed(4.0)
+    r.play()
+    wait_for(lambda: r.loop.k > 10, what="the run to start")
+    k0, views0, t0 = r.loop.k, len(sink_views), time.monotonic()
+    time.sleep(2.0)
+    samples, views = r.loop.k - k0, len(sink_views) - views0
+    wall = time.monotonic() - t0
+    achieved = samples * r.loop.settings.period / wall
+    assert samples >= 4 * views, f"{samples} samples for {views} views"
+    assert views >= 2, "views are rationed, never stopped"
+    assert achieved > 2.0, f"x{achieved:.2f} of x4 with views of 40 ms"
+
+
+def test_the_snapshot_after_a_step_carries_the_new_sample(runner) -> None:
+    """After each Step the sink gets the new sample, in the status and in the view: its
+    count, its plots, and the image and ||e|| of the pose the arm has now, as the 3D view
+    shows it (the image of the sample just taken would lag the arm by one sample)."""
+    r = runner()
+    wait_for(lambda: r.test_sink.snaps, what="the first snapshot")
+    previous = r.test_sink.last
+    for n in (1, 2, 3):
+        r.step_once()
+        wait_for(lambda n=n: r.test_sink.last.k == n, what=f"sample {n}")
+        time.sleep(0.1)  # anything published late would come now
+        snap = r.test_sink.last
+        assert snap.k == n and f"sample {n} " in snap.status(), snap.status()
+        trace = r.loop.trace()
+        error_plot = snap.view.plots[0]
+        assert len(error_plot.x) == n and error_plot.x[-1] == trace.t[-1]
+        with r.lock:  # the status and the image are of the pose the arm has now
+            proj = r.loop.world.observe().projection
+            now = float(np.linalg.norm(r.loop.law.controller.desired_px - proj.px))
+        assert f"‖e‖ = {now:.2f} px" in snap.status()
+        (panel,) = snap.view.images
+        before = previous.view.images[0].image_rgb
+        assert not np.array_equal(panel.image_rgb, before), "the image moves at every Step"
+        previous = snap

@@ -7,6 +7,7 @@ a client as connected from its first camera message) and drains what the server 
 from __future__ import annotations
 
 import dataclasses
+import html
 import threading
 import time
 
@@ -16,8 +17,8 @@ import viser
 from websockets.sync.client import connect
 
 from app.course.lesson import get_lesson
+from app.ui.param_inputs import note_markdown
 from app.ui.server import Course
-from app.ui.text import escape
 
 LESSON = get_lesson("5d-resolved-rate")
 SECOND = dataclasses.replace(LESSON, id="5d-copy", title="A second lesson for the picker")
@@ -141,20 +142,21 @@ def test_bad_input_in_a_field_is_refused_and_shown(course) -> None:
         assert "<b>" not in session.status.content, "user text must reach markdown escaped"
         assert "&lt;b&gt;1,2&lt;/b&gt;" in session.status.content
         note = session.inputs._notes["start"]
-        assert note.visible and "&lt;b&gt;" in note.content and "<b>" not in note.content
-        assert note.order == start.order + 0.5, "the notice sits right under its field"
+        assert "&lt;b&gt;" in note.content and "<b>" not in note.content
+        assert note.order > start.order, "the notice sits under its field, in its folder"
         assert session.runner.params["start"] == default
         start.value = "0,0,0.8,0,0,10"  # a good pose: used once the typing stops, notice gone
         wait_for(lambda: session.runner.params["start"] == "0,0,0.8,0,0,10", 10, "the new start")
         wait_for(lambda: "kept" not in session.status.content, what="the notice to go")
-        assert not note.visible
+        assert note.content == note_markdown("") and note.visible, "empty, its line kept"
     finally:
         tab.close()
 
 
 def test_what_the_browser_sends_is_put_back_and_said_when_refused_or_rounded(course) -> None:
     """Values as viser's client sends them over the websocket (measured in chromium: its number
-    box sends "-5" as -5, "1e9" as 19, and a fraction in an int's box as it is)."""
+    box sends "-5" as -5, "1e9" as 1 then 19, and a fraction in an int's box as it is). What
+    the track cannot send is typed: read once the typing stops, then used or put back."""
     tab = FakeTab(course.port)
     try:
         wait_for(lambda: course.sessions, what="a session")
@@ -166,15 +168,15 @@ def test_what_the_browser_sends_is_put_back_and_said_when_refused_or_rounded(cou
         )
         wait_for(lambda: session.views_shown > 0, what="the first view")
         tab.type_into(gain, 19)
-        said = escape("gain: 19 is out of range 0 to 10 1/s; kept 0.5")
+        said = html.escape("gain: 19 is out of range 0 to 10 1/s; kept 0.5")
         wait_for(lambda: said in session.status.content, what="the out-of-range notice")
         assert gain.value == 0.5 and runner.latest("gain") == 0.5, "the field shows what is used"
-        assert session.inputs._notes["gain"].visible
+        assert "kept 0.5" in session.inputs._notes["gain"].content
         tab.type_into(gain, 2.0)  # a good value clears the notice
         wait_for(lambda: runner.params["gain"] == 2.0, what="gain 2")
         wait_for(lambda: "kept" not in session.status.content, what="the notice to go")
         tab.type_into(delay, 2.5)
-        said = escape("delay_frames: 2.5 is not a whole number; used 2")
+        said = html.escape("delay_frames: 2.5 is not a whole number; used 2")
         wait_for(lambda: said in session.status.content, what="the rounding notice")
         assert runner.latest("delay_frames") == 2 and delay.value == 2.0
         wait_for(lambda: runner.params["delay_frames"] == 2, what="delay 2 applied")

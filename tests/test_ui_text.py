@@ -76,3 +76,39 @@ def test_escaped_text_keeps_its_quotes_as_entities() -> None:
     out = escape("start='<b>1,2</b>' # \"q\"")
     assert "&#x27;" in out and "&quot;" in out and "&lt;b&gt;" in out
     assert "&\\#" not in out, "an entity broken by markdown escaping shows up as text"
+
+
+def test_a_wide_display_is_cut_into_parts_that_wrap() -> None:
+    """5c's (53): four null-space vectors and s, each its own formula, wrapping in a narrow
+    panel; nothing of the LaTeX is lost but the spaces between the parts."""
+    from app.ui.text import equation_parts
+
+    lesson = next(lesson for lesson in all_lessons().values() if lesson.id.startswith("5c-"))
+    (eq,) = [eq for eq in lesson.equations if eq.number == "53"]
+    parts = equation_parts(eq.latex)
+    assert [p.split("=")[0].strip() for p in parts] == ["n_1", "n_2", "n_3", "n_4", "s"]
+    assert "".join(parts).replace(" ", "") == eq.latex.replace(" ", "")
+    md = equation_markdown(eq)
+    assert "flex-wrap: wrap" in md and md.count("<math") == 5
+    assert "overflow-x: auto" in md, "a part wider than the panel scrolls, it is not cut"
+
+
+@pytest.mark.parametrize(
+    ("latex", "parts"),
+    [
+        (r"a = 1, \quad b = 2", ["a = 1,", "b = 2"]),
+        (r"a = 1 \qquad b = 2", ["a = 1", "b = 2"]),
+        (r"A_i P = b_i, i = 1, 2", ["A_i P = b_i,", "i = 1, 2"]),  # a list stays whole
+        (r"\pi(x,y,z) = \sum_{x,y} I(x,y)", [r"\pi(x,y,z) = \sum_{x,y} I(x,y)"]),
+        (
+            r"M = \begin{bmatrix} a, b \\ c \end{bmatrix}, N = 0",
+            [r"M = \begin{bmatrix} a, b \\ c \end{bmatrix},", "N = 0"],
+        ),
+        (r"x = a\,b, \{y\} = 1", [r"x = a\,b,", r"\{y\} = 1"]),  # \, and \{ are no cut
+        (r"\dot x = T_x", [r"\dot x = T_x"]),
+    ],
+)
+def test_equation_parts(latex, parts) -> None:
+    from app.ui.text import equation_parts
+
+    assert equation_parts(latex) == parts

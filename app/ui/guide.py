@@ -1,4 +1,5 @@
-"""The guided steps of a lesson: one step at a time, back / next, progress and ticks.
+"""The guided steps of a lesson: one step at a time, back / next, progress and ticks, and under
+the last step a button that opens the next lesson of the catalogue.
 
 A step's text and "try this" are the lesson's own markdown (trusted literals from
 ``lessons/``); a tick appears when the runner finds the step's condition met.
@@ -11,10 +12,11 @@ from collections.abc import Callable
 from app.course.lesson import Lesson
 from app.ui.text import escape
 
-__all__ = ["GuidePanel", "setup_line", "step_markdown"]
+__all__ = ["NEXT_LESSON", "GuidePanel", "setup_line", "step_markdown"]
 
 BACK, NEXT = "◀ Back", "Next ▶"
 SET_UP = "Set up this step"
+NEXT_LESSON = "Next lesson: {section} · {title} ▶"
 
 
 def step_markdown(
@@ -61,7 +63,9 @@ def setup_line(lesson: Lesson, index: int, params: dict | None) -> str:
 
 class GuidePanel:
     """The steps of ``lesson`` in ``gui``; ``on_step(index)`` when the student moves,
-    ``on_set_up(index)`` when they ask for the step's set-up."""
+    ``on_set_up(index)`` when they ask for the step's set-up, ``on_next_lesson()`` when they
+    press the button under the last step that opens ``next_lesson`` (None: the last lesson,
+    no button). ``done``: the ticks the tab earned before."""
 
     def __init__(
         self,
@@ -69,13 +73,17 @@ class GuidePanel:
         lesson: Lesson,
         on_step: Callable[[int], None],
         on_set_up: Callable[[int], None] | None = None,
+        next_lesson: Lesson | None = None,
+        on_next_lesson: Callable[[], None] | None = None,
+        done: tuple[bool, ...] | None = None,
     ):
         self.lesson = lesson
         self.index = 0
-        self.done = tuple(False for _ in lesson.steps)
+        self.done = done or tuple(False for _ in lesson.steps)
         self.params: dict | None = None
         self.on_step = on_step
         self.on_set_up = on_set_up
+        self.on_next_lesson = on_next_lesson
         self.text = gui.add_markdown(step_markdown(lesson, 0, self.done))
         self.nav = gui.add_button_group("Step", options=(BACK, NEXT))
         self.nav.on_click(self._clicked)
@@ -86,10 +94,22 @@ class GuidePanel:
             visible=self._has_setup(0),
         )
         self.set_up.on_click(self._set_up_clicked)
-        self.handles = (self.text, self.nav, self.set_up)
+        self.next_lesson = None
+        if next_lesson is not None:
+            self.next_lesson = gui.add_button(
+                NEXT_LESSON.format(section=next_lesson.section, title=next_lesson.title),
+                hint=f"the lesson after this one: {next_lesson.summary}",
+                color="green",
+                visible=self._is_last(0),
+            )
+            self.next_lesson.on_click(self._next_lesson_clicked)
+        self.handles = tuple(h for h in (self.text, self.nav, self.set_up, self.next_lesson) if h)
 
     def _has_setup(self, index: int) -> bool:
         return self.lesson.steps[index].setup is not None
+
+    def _is_last(self, index: int) -> bool:
+        return index == len(self.lesson.steps) - 1
 
     def _clicked(self, event) -> None:
         delta = -1 if event.target.value == BACK else 1
@@ -98,11 +118,17 @@ class GuidePanel:
             self.index = index
             self._redraw()
             self.set_up.visible = self._has_setup(index)
+            if self.next_lesson is not None:
+                self.next_lesson.visible = self._is_last(index)
             self.on_step(index)
 
     def _set_up_clicked(self, _event) -> None:
         if self.on_set_up is not None:
             self.on_set_up(self.index)
+
+    def _next_lesson_clicked(self, _event) -> None:
+        if self.on_next_lesson is not None:
+            self.on_next_lesson()
 
     def _redraw(self) -> None:
         self.text.content = step_markdown(self.lesson, self.index, self.done, self.params)

@@ -1,9 +1,13 @@
 """One browser tab: its own lesson runner, 3D scene and panels, all made from the declaration.
 
-The panel, top to bottom: lesson picker and summary, the camera image, the status line, run
-controls and speed, then tabs (Guide, Parameters, Plots, Equations) and the trace download.
-GUI callbacks only hand values to the :class:`~app.course.runner.LessonRunner`; the runner's thread
-calls :meth:`Session.show` with snapshots, at most 30 times a second.
+The layout (:mod:`app.ui.layout`): the lesson's images, readout and live plots in a column
+docked left (:class:`~app.ui.figures.FigureColumn`), the 3D view in the middle, and the main
+panel docked right: lesson picker and summary, the status line, run controls and speed, then
+tabs (Guide, Parameters, Equations, Checks, Course) and the trace download. Space plays and
+pauses, the right arrow steps (:class:`~app.ui.keys.RunKeys`). The steps a tab has done are
+kept across lesson switches (:class:`~app.ui.course_map.StepsDone`) for its guide and course
+map. GUI callbacks only hand values to the :class:`~app.course.runner.LessonRunner`; the
+runner's thread calls :meth:`Session.show` with snapshots, at most 30 times a second.
 """
 
 from __future__ import annotations
@@ -18,9 +22,16 @@ from app.course.lesson import Lesson
 from app.course.runner import SPEEDS, LessonRunner, Snapshot
 from app.ui.arm3d import panda_visual
 from app.ui.checks_panel import ChecksPanel
+from app.ui.course_map import CourseMap, StepsDone, next_lesson_id
+from app.ui.figures import FigureColumn
+from app.ui.ghost import RunGhost
 from app.ui.guide import GuidePanel
-from app.ui.param_inputs import ParamInputs
+from app.ui.keys import RunKeys
+from app.ui.layout import place_main_panel
+from app.ui.param_inputs import ParamInputs, note_markdown
 from app.ui.plots import LivePlots
+from app.ui.recorder import Recorder
+from app.ui.retire import retire
 from app.ui.scene3d import VIEWPOINT, SceneView
 from app.ui.text import equation_markdown, escape
 
@@ -59,9 +70,14 @@ class Session:
         self._quiet = threading.local()  # set while the session itself writes the picker
         self._handles: list[Any] = []
         self.inputs: ParamInputs | None = None  # the Parameters tab of the current lesson
+        self.figures: FigureColumn | None = None  # the current lesson's images, readout, plots
+        self.recorder: Recorder | None = None  # "Record video" and "Plots as PNG"
+        self.steps_done = StepsDone()  # the ticks this tab has earned, lesson by lesson
         self._closed = False
         gui = client.gui
         gui.configure_theme(control_width="large", show_logo=False, show_share_button=False)
+        place_main_panel(gui)
+        self.keys = RunKeys(gui, self._toggle_play, lambda: self._run_command("Step"))
         self._labels = {lesson_label(lesson): lesson_id for lesson_id, lesson in lessons.items()}
         self.picker = gui.add_dropdown(
             "Lesson",
@@ -71,6 +87,7 @@ class Session:
         )
         self.picker.on_update(self._picked)
         self.scene = SceneView(client, panda_visual())
+        self.ghost = RunGhost()  # the previous run, drawn faded beside the current one
         self.open(lesson_id)
 
     # --- building a lesson's panel -----------------------------------------------------
@@ -96,15 +113,25 @@ class Session:
                     self.picker.value = label
 
     def _drop_lesson(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()  # what was recorded is sent, the buttons removed
+            self.recorder = None
         if self.runner is not None:
             self.runner.close()
             self.runner = None
-        for handle in reversed(self._handles):
-            handle.remove()
+        retire(self._handles)  # hidden now, removed once the browser has drawn their last
         self._handles.clear()
+        if self.figures is not None:
+            self.figures.remove()
+            self.figures = None
         if self.inputs is not None:
             self.inputs.close()
             self.inputs = None
+
+    @property
+    def plots(self) -> LivePlots | None:
+        """The live plots of the current lesson (in the figure column), None before any."""
+        return self.figures.plots if self.figures is not None else None
 
     def _add(self, handle):
         self._handles.append(handle)
@@ -113,22 +140,14 @@ class Session:
     def _build_panel(self, lesson: Lesson, runner: LessonRunner) -> None:
         gui = self.client.gui
         add = self._add
-        add(gui.add_markdown(f"**{escape(lesson.title)}** · {escape(lesson.summary)}"))
         first = runner.loop.view()
-        self._images: dict[str, Any] = {}
-        self._sent: dict[str, Any] = {}  # the image array each panel shows now
-        # Several images go in a folder the student can fold away to reach what follows.
-        self._image_folder = (
-            add(gui.add_folder(f"Images ({len(first.images)})")) if len(first.images) > 1 else None
-        )
-        for panel in first.images:
-            with self._image_folder or contextlib.nullcontext():
-                self._images[panel.name] = add(
-                    gui.add_image(panel.image_rgb, label=panel.caption or panel.name, format="jpeg")
-                )
-        self.readout = add(gui.add_markdown(first.readout, visible=bool(first.readout)))
+        self.figures = FigureColumn(gui, first)
+        self._images = self.figures.images  # panel name -> image handle (tests read it)
+        add(gui.add_markdown(f"**{escape(lesson.title)}** · {escape(lesson.summary)}"))
         self.status = add(gui.add_markdown("starting…"))
-        if getattr(runner.loop, "animated", True):  # a static scene has no time to run
+        animated = getattr(runner.loop, "animated", True)  # a static scene has no time to run
+        self.keys.enable(animated)
+        if animated:
             run = add(gui.add_button_group("Run", options=RUN_BUTTONS))
             run.on_click(lambda event: self._run_command(event.target.value))
             speed = add(
@@ -137,9 +156,19 @@ class Session:
                 )
             )
             speed.on_update(lambda event: self._set_speed(event.target.value))
-        tabs = self._tabs = add(gui.add_tab_group())
+        tabs = add(gui.add_tab_group())
+        following = next_lesson_id(self.lessons, lesson.id)
+        earned = self.steps_done.merge(lesson.id, (False,) * len(lesson.steps))  # so far
         with tabs.add_tab("Guide"):
-            self.guide = GuidePanel(gui, lesson, self._step_changed, self._set_up_step)
+            self.guide = GuidePanel(
+                gui,
+                lesson,
+                self._step_changed,
+                self._set_up_step,
+                next_lesson=self.lessons[following] if following else None,
+                on_next_lesson=(lambda: self.open(following)) if following else None,
+                done=earned,
+            )
         with tabs.add_tab("Parameters"):
             reset = gui.add_button(
                 "Reset parameters", hint="every parameter back to the lesson's default, and a "
@@ -147,16 +176,18 @@ class Session:
             )  # fmt: skip
             reset.on_click(lambda _event: self._reset_params())
             self.inputs = ParamInputs(gui, lesson, runner)
-        self.plots = LivePlots(gui, tabs.add_tab("Plots")) if first.plots else None
         with tabs.add_tab("Equations"):
             for eq in lesson.equations:
                 gui.add_markdown(equation_markdown(eq))
         with tabs.add_tab("Checks"):
             self.checks = ChecksPanel(gui, lesson)
+        with tabs.add_tab("Course"):
+            self.course_map = CourseMap(gui, self.lessons, lesson.id, self.steps_done)
         download = add(
             gui.add_button("Download trace (.csv)", hint="the run so far, one row per sample")
         )
         download.on_click(self._download)
+        self.recorder = Recorder(gui, lesson)  # its buttons and their note, after the download
         self._next_plot = 0.0
 
     # --- callbacks (viser's threads): hand values to the runner ------------------------
@@ -183,6 +214,15 @@ class Session:
             "Step": runner.step_once,
             "Reset": runner.reset,
         }[name]()
+
+    def _toggle_play(self) -> None:
+        """Space: pause a run that goes on, play one that is paused or has stopped (read from
+        the runner itself: a snapshot may be a frame late)."""
+        runner = self.runner
+        if runner is None or not getattr(runner.loop, "animated", True):
+            return
+        going = runner.playing and not runner.loop.stopped
+        self._run_command("Pause" if going else "Play")
 
     def _set_speed(self, label: str) -> None:
         if self.runner is not None:
@@ -215,54 +255,37 @@ class Session:
         """Draw ``snap`` (called by the runner's thread)."""
         if self._closed or self.lesson is None or snap.lesson_id != self.lesson.id:
             return
+        if self.figures is None:  # between two lessons (a runner that outlived its close)
+            return
         now = time.monotonic()
-        view = snap.view
-        for panel in view.images:
-            handle = self._images.get(panel.name)
-            label = panel.caption or panel.name
-            if handle is None:  # a panel the first view did not have: after the others
-                with self._image_folder or contextlib.nullcontext():
-                    order = None if self._image_folder else self.readout.order - 0.5
-                    handle = self._images[panel.name] = self._add(
-                        self.client.gui.add_image(panel.image_rgb, label=label, format="jpeg",
-                                                  order=order)
-                    )  # fmt: skip
-            elif self._sent.get(panel.name) is not panel.image_rgb:  # an unchanged image: not sent
-                handle.image = panel.image_rgb
-            if handle.label != label:
-                handle.label = label
-            self._sent[panel.name] = panel.image_rgb
-        shown = {panel.name for panel in view.images}
-        for name in [n for n in self._images if n not in shown]:  # a panel the view dropped
-            handle = self._images.pop(name)
-            self._sent.pop(name, None)
-            handle.remove()
-            self._handles.remove(handle)
+        view = self.ghost.show(snap)
+        self.figures.update(view)
         if view.images:
             self.frames_sent += 1
-        if view.readout != self.readout.content:
-            self.readout.content = view.readout
-            self.readout.visible = bool(view.readout)
-        status = f"**{escape(snap.status())}**"
-        for notice in dict.fromkeys(n for n in (snap.notice, self.inputs.notice) if n):
-            status += f"<br>⚠ {escape(notice)}"
-        self.status.content = status
-        self.scene.update(view)
-        if view.plots and self.plots is None:  # plots the first view did not have: a new tab
-            self.plots = LivePlots(self.client.gui, self._tabs.add_tab("Plots"))
+        # The notice keeps its line, said or not: a line that came and went would move the
+        # tabs under a resting pointer (chromium then shows two fields' hints at once).
+        notices = " · ".join(dict.fromkeys(n for n in (snap.notice, self.inputs.notice) if n))
+        status = f"**{escape(snap.status())}**\n\n{note_markdown(notices)}"
+        if status != self.status.content:
+            self.status.content = status
+        self.scene.update(view, run=(snap.lesson_id, snap.revision))
         if self.plots is not None and (
             now >= self._next_plot or snap.stop_reason is not None or not snap.playing
         ):
-            self.plots.update(view.plots)
+            self.figures.show_plots(view.plots)
             self._next_plot = now + PLOT_PERIOD
-        self.guide.show(snap.steps_done, snap.params)
+        self.guide.show(self.steps_done.merge(snap.lesson_id, snap.steps_done), snap.params)
+        self.course_map.show()
         self.inputs.show(snap)
+        self.recorder.show(snap, view)
         self.views_shown += 1  # counted once drawn: a test that sees it sees the whole view
 
     def close(self) -> None:
         """Stop the runner (the tab is gone: its GUI went with it)."""
         with self._switch:
             self._closed = True
+            if self.recorder is not None:
+                self.recorder.drop()  # the tab is gone: the file deleted, nothing sent
             if self.inputs is not None:
                 self.inputs.close()
             if self.runner is not None:

@@ -2,18 +2,20 @@
 
 viser's markdown renders raw HTML and has no LaTeX: equations are converted to MathML
 (which Chromium renders), and every string that is not a trusted literal goes through
-:func:`escape` first.
+:func:`escape` first. An equation is cut at its top-level commas and ``\\quad`` s into parts
+that wrap onto several lines in a narrow panel (MathML itself never breaks a line).
 """
 
 from __future__ import annotations
 
 import html
+import re
 
 import latex2mathml.converter
 
 from app.course.lesson import Equation
 
-__all__ = ["equation_markdown", "escape", "latex_to_mathml"]
+__all__ = ["equation_markdown", "equation_parts", "escape", "latex_to_mathml"]
 
 
 def escape(text: str) -> str:
@@ -49,7 +51,66 @@ def latex_to_mathml(latex: str, display: str = "block") -> str:
     return mathml
 
 
+_SPACES = ("quad", "qquad")  # the LaTeX spaces written between the parts of a display
+# A part after a comma is a formula of its own only if it says something ("i = 1, 2" is one).
+_RELATIONS = ("=", "<", ">", ":", "\\le", "\\ge", "\\in", "\\sim", "\\approx", "\\subset",
+              "\\leftarrow", "\\rightarrow", "\\equiv")  # fmt: skip
+
+
+def equation_parts(latex: str) -> list[str]:
+    """``latex`` cut where a display may wrap: at each ``\\quad`` or ``\\qquad`` (dropped), and
+    after a comma (kept) that ends a formula and starts another with a relation of its own;
+    only outside any group, bracket or environment. Empty parts are dropped."""
+    cuts: list[tuple[str, bool]] = []  # (part, whether it follows a comma)
+    start = depth = i = 0
+    after_comma = False
+    while i < len(latex):
+        ch = latex[i]
+        if ch == "\\":
+            word = re.match(r"[A-Za-z]+|.", latex[i + 1 :])
+            name = word.group(0) if word else ""
+            end = i + 1 + len(name)
+            if name in ("begin", "end"):
+                depth += 1 if name == "begin" else -1
+                end = latex.index("}", end) + 1 if "}" in latex[end:] else len(latex)
+            elif name in _SPACES and depth == 0:
+                cuts.append((latex[start:i], after_comma))
+                start, after_comma = end, False
+            i = end  # a control symbol (\\{, \\,, \\|) is no group and no comma
+            continue
+        if ch in "{([":
+            depth += 1
+        elif ch in "})]":
+            depth = max(0, depth - 1)
+        elif ch == "," and depth == 0:
+            cuts.append((latex[start : i + 1], after_comma))
+            start, after_comma = i + 1, True
+        i += 1
+    cuts.append((latex[start:], after_comma))
+    parts: list[str] = []
+    for part, follows_comma in cuts:
+        part = part.strip()
+        if not part:
+            continue
+        if parts and follows_comma and not any(r in part for r in _RELATIONS):
+            parts[-1] = f"{parts[-1]} {part}"  # the rest of a list: "i = 1, 2"
+        else:
+            parts.append(part)
+    return parts
+
+
+# The parts side by side, wrapping onto more lines when the panel is narrower than the
+# display; a single part wider than the panel scrolls sideways instead of being cut.
+_WRAP = (
+    '<div style="display: flex; flex-wrap: wrap; justify-content: center; align-items: center;'
+    " column-gap: 1em; row-gap: 0.3em; max-width: 100%; padding: 0.2em 0; overflow-x: auto;"
+    ' overflow-y: hidden">{}</div>'
+)
+
+
 def equation_markdown(eq: Equation) -> str:
-    """One equation as markdown: its tutorial number, the MathML, and its caption."""
+    """One equation as markdown: its tutorial number, the MathML (its parts wrapping in a
+    narrow panel), and its caption."""
     caption = f"<br><small>{escape(eq.caption)}</small>" if eq.caption else ""
-    return f"**({escape(eq.number)})** {latex_to_mathml(eq.latex)}{caption}"
+    parts = "".join(latex_to_mathml(part) for part in equation_parts(eq.latex))
+    return f"**({escape(eq.number)})** {_WRAP.format(parts)}{caption}"
