@@ -72,3 +72,13 @@ def test_a_series_that_starts_unmeasured_gets_the_range_of_its_values() -> None:
     assert ranged.y_range is not None and ranged.y_range[0] < 1.0 and ranged.y_range[1] > 3.0
     measured = Plot("error", np.arange(3.0), [("e", np.array([1.0, np.nan, 2.0]))])
     assert ranged_if_gap_first(measured) is measured  # a gap later does not blank it
+
+
+def test_a_log_plot_whose_run_ended_early_says_why_its_line_drops() -> None:
+    from app.ui.plots import drop_said
+
+    ended = Plot("e", np.arange(3.0), [("e", np.array([100.0, 10.0, np.nan]))],
+                 log_y=True, ghost_series=[("e", np.array([100.0, 30.0, 9.0]))])  # fmt: skip
+    assert "drops where its run ended" in drop_said(ended).name
+    whole = Plot("e", np.arange(3.0), [("e", np.array([100.0, 10.0, 1.0]))], log_y=True)
+    assert drop_said(whole) is whole

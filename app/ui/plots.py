@@ -63,6 +63,19 @@ def ranged_if_gap_first(plot: Plot) -> Plot:
     return dataclasses.replace(plot, y_range=(low - margin, high + margin))
 
 
+def drop_said(plot: Plot) -> Plot:
+    """A log plot with a series that ends before the others (a run shorter than its ghost)
+    says so in its title: uPlot draws such an end as a line dropping to the axis (NaN, 0 and
+    negative values alike; viser sends Float64Arrays, which hold no null gap), which reads like
+    an error falling to zero."""
+    if not plot.log_y:
+        return plot
+    every = (*plot.series, *plot.ghost_series)
+    if not any(np.size(v) and np.isnan(np.asarray(v, dtype=float)[-1]) for _, v, *_ in every):
+        return plot
+    return dataclasses.replace(plot, name=f"{plot.name} · a line drops where its run ended")
+
+
 def _rgb(i: int, color: tuple) -> tuple[int, int, int]:
     """The colour of series ``i``: its own (``color`` is ``()`` or ``(rgb,)``) or the i-th."""
     if color:
@@ -112,7 +125,7 @@ class LivePlots:
         for order, shown in enumerate(plots):
             if len(shown.x) < MIN_POINTS:
                 continue  # no chart yet, or the run was reset: made again when data comes
-            plot = ranged_if_gap_first(flat_as_said(shown))
+            plot = drop_said(ranged_if_gap_first(flat_as_said(shown)))
             names.add(shown.name)
             every = (*plot.series, *plot.ghost_series)
             labels = (
