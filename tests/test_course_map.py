@@ -119,3 +119,15 @@ def test_the_figure_column_is_as_wide_as_its_images_fit() -> None:
     assert figure_column_width([(300, 400, 3)]) == 400 + pad, "no wider than its pixels"
     assert figure_column_width([(100, 200, 3)]) == FIGURE_COLUMN_MIN
     assert figure_column_width([]) == FIGURE_COLUMN_MIN, "a readout only"
+
+
+def test_a_viewpoint_moves_back_along_its_line_of_sight_for_the_narrow_3d_view() -> None:
+    import numpy as np
+
+    from app.ui.layout import VIEW_PULLBACK, framed_between_columns
+
+    eye, target = (0.15, -1.75, 1.3), (0.75, 0.05, 0.6)
+    far, same = framed_between_columns(eye, target)
+    assert same == target
+    near_gap, far_gap = np.subtract(eye, target), np.subtract(far, target)
+    assert np.allclose(far_gap, VIEW_PULLBACK * near_gap)  # same direction, farther

@@ -16,6 +16,7 @@ __all__ = [
     "FIGURE_COLUMN_MIN",
     "MAIN_PANEL_WIDTH",
     "figure_column_width",
+    "framed_between_columns",
     "place_main_panel",
 ]
 
@@ -23,6 +24,9 @@ MAIN_PANEL_WIDTH = 430  # [px] the right column: picker, status, run controls, t
 FIGURE_COLUMN_MAX = 470  # [px] one 640 x 480 camera image at about 0.7 scale
 FIGURE_COLUMN_MIN = 340  # [px] narrower, a camera image's marks no longer read at a glance
 FIGURE_HEIGHT = 800  # [px] of a 900 px window left for images, under the panel's chrome
+# The 3D view between the two columns is about 500 x 900 px at 1400 x 900: portrait, so it
+# sees about half as wide as the landscape views the lessons' viewpoints were chosen in.
+VIEW_PULLBACK = 1.6  # how much farther from what it looks at a viewpoint is moved
 IMAGE_CHROME = (30, 28)  # [px] width (padding) and height (caption) an image takes beyond itself
 
 
@@ -45,3 +49,12 @@ def place_main_panel(gui) -> None:
     main = gui.main_panel
     main.dock_right()
     main.set_width(MAIN_PANEL_WIDTH)
+
+
+def framed_between_columns(
+    eye: Sequence[float], target: Sequence[float]
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """A viewpoint ``eye`` [m] looking at ``target`` [m], moved back along its line of sight
+    by :data:`VIEW_PULLBACK` so that what it framed in a wide view fits the narrow 3D view."""
+    eye_far = tuple(t + VIEW_PULLBACK * (e - t) for e, t in zip(eye, target, strict=True))
+    return eye_far, tuple(target)

@@ -165,9 +165,11 @@ class Recorder:
     """The two buttons and their note, in the current GUI container of ``gui`` (a tab's),
     for ``lesson``'s panel. The session hands it every snapshot it draws (:meth:`show`),
     and calls :meth:`close` when the lesson goes (a recording is sent) or :meth:`drop` when
-    the tab goes (a recording is removed). ``max_seconds``: the longest recording."""
+    the tab goes (a recording is removed). ``max_seconds``: the longest recording;
+    ``video``: False for a scene without time (no run to record, as ``vservo run --video``
+    says; the plots can still be saved)."""
 
-    def __init__(self, gui, lesson: Lesson, max_seconds: float = MAX_SECONDS):
+    def __init__(self, gui, lesson: Lesson, max_seconds: float = MAX_SECONDS, video: bool = True):
         self.lesson = lesson
         self.max_seconds = max_seconds
         self.record_button = gui.add_button(
@@ -175,6 +177,7 @@ class Recorder:
             icon=viser.Icon.PLAYER_RECORD,
             hint=f"record what this tab shows as an .mp4 (at most {_minutes(max_seconds)}); "
             "click again to stop and download it",
+            visible=video,
         )
         self.plots_button = gui.add_button(
             "Plots as PNG", icon=viser.Icon.PHOTO_DOWN, hint="download the plots as they are now"

@@ -14,6 +14,7 @@ from typing import Any
 import viser
 
 from app.course.lesson import Lesson, all_lessons
+from app.ui.layout import framed_between_columns
 from app.ui.scene3d import VIEWPOINT
 from app.ui.session import Session
 
@@ -48,11 +49,8 @@ class Course:
         self._gone: set[int] = set()  # tabs that closed while their session was being built
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         camera = self.server.initial_camera
-        camera.position, camera.look_at, camera.up = (
-            VIEWPOINT["position"],
-            VIEWPOINT["look_at"],
-            VIEWPOINT["up"],
-        )
+        eye, target = framed_between_columns(VIEWPOINT["position"], VIEWPOINT["look_at"])
+        camera.position, camera.look_at, camera.up = eye, target, VIEWPOINT["up"]
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
 

@@ -27,7 +27,7 @@ from app.ui.figures import FigureColumn
 from app.ui.ghost import RunGhost
 from app.ui.guide import GuidePanel
 from app.ui.keys import RunKeys
-from app.ui.layout import place_main_panel
+from app.ui.layout import framed_between_columns, place_main_panel
 from app.ui.param_inputs import ParamInputs, note_markdown
 from app.ui.plots import LivePlots
 from app.ui.recorder import Recorder
@@ -102,6 +102,7 @@ class Session:
             self.views_shown = 0
             self._build_panel(lesson, runner)
             eye, target = lesson.viewpoint or (VIEWPOINT["position"], VIEWPOINT["look_at"])
+            eye, target = framed_between_columns(eye, target)
             self.client.camera.position, self.client.camera.look_at = eye, target
             self.runner = runner
             self.lesson = lesson  # last: whoever sees the new lesson also sees its runner
@@ -187,7 +188,7 @@ class Session:
             gui.add_button("Download trace (.csv)", hint="the run so far, one row per sample")
         )
         download.on_click(self._download)
-        self.recorder = Recorder(gui, lesson)  # its buttons and their note, after the download
+        self.recorder = Recorder(gui, lesson, video=animated)  # video, plots as PNG, their note
         self._next_plot = 0.0
 
     # --- callbacks (viser's threads): hand values to the runner ------------------------
