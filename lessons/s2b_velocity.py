@@ -172,7 +172,9 @@ def _draw(loop: SceneLoop) -> View:
     A = geo.A_of_point(P_world[chosen])
     xi_e = geo.screw_transform(geo.inverse(T), xi)
     path = np.array([[r["P_x"], r["P_y"], r["P_z"]] for r in loop.rows[-TRAIL_SAMPLES:]])
-    lines = [Polyline("path of the chosen point", path, palette.RAY)] if len(path) > 1 else []
+    lines = []
+    if len(path) > 1:
+        lines.append(Polyline("path of the chosen point", path, palette.RAY, trail=True))
     speeds = [r["speed_predicted"] for r in loop.rows[-PLOT_SAMPLES:]]
     measured = _measured_speeds(loop.rows[-PLOT_SAMPLES - 1 :], loop.settings.period)
     t = np.array([r["t"] for r in loop.rows[-PLOT_SAMPLES:]])

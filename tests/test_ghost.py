@@ -235,3 +235,20 @@ def test_a_plot_draws_the_ghost_series_faded_dashed_and_labelled() -> None:
     assert len(chart.data) == 5 and (chart.data[4] == 5).all()
     plots.update([Plot("error", x, plot.series)])  # the ghost is gone: the chart is made again
     assert len(gui.made) == 2 and len(gui.made[1].data) == 3
+
+
+def test_every_lesson_marks_its_traced_paths_as_trails() -> None:
+    """A path the run traces (named '... path' or '... trail') is what a ghost keeps in 3D."""
+    from app.course.lesson import all_lessons
+
+    unmarked = []
+    for lesson in all_lessons().values():
+        loop = lesson.start(lesson.defaults())
+        for _ in range(3):
+            if not loop.stopped:
+                loop.step()
+        for line in loop.view().lines:
+            traced = "path" in line.name or "trail" in line.name
+            if traced and not line.trail:
+                unmarked.append(f"{lesson.id}: {line.name}")
+    assert not unmarked, unmarked

@@ -147,7 +147,7 @@ def _draw(loop: SceneLoop) -> View:
             for i, P in enumerate(P_world)]  # fmt: skip
     trail = loop.state.get("trail", [])
     if len(trail) > 1:
-        rays.append(Polyline("camera path", np.array(trail), palette.CURRENT))
+        rays.append(Polyline("camera path", np.array(trail), palette.CURRENT, trail=True))
     rows = loop.rows[-200:]
     plots = []
     if rows:

@@ -136,7 +136,7 @@ def _draw(loop: StereoLineServo, rng: np.random.Generator) -> View:
         lines.append(Polyline("line M", M_ends, palette.SECOND_LINE, 0.004))
     trail = loop.trail(TRAIL)
     if len(trail) > 1:
-        lines.append(Polyline("trail of P1", trail, palette.TOOL_TRAIL, 0.002))
+        lines.append(Polyline("trail of P1", trail, palette.TOOL_TRAIL, 0.002, trail=True))
     if sight.seen:
         images = [line_task_image(rig, sight, i, tasks, rig[i].measure(trail)) for i in range(2)]
         readout = _readout(loop, sight, P)

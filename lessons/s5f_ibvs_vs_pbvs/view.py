@@ -112,10 +112,10 @@ def draw(pair: SideBySide, image: np.ndarray) -> View:
                                    intr.aspect, palette.ESTIMATE, scale=0.14))  # fmt: skip
     (i_cam, p_cam), (i_hand, p_hand) = camera_paths(pair), hand_paths(pair)
     view.lines = [
-        Polyline("camera path", i_cam, palette.CURRENT, 0.005),
-        Polyline("PBVS camera path", p_cam, palette.ESTIMATE, 0.005),
-        Polyline("IBVS hand path", i_hand, palette.CURRENT, 0.002),
-        Polyline("PBVS hand path", p_hand, palette.ESTIMATE, 0.002),
+        Polyline("camera path", i_cam, palette.CURRENT, 0.005, trail=True),
+        Polyline("PBVS camera path", p_cam, palette.ESTIMATE, 0.005, trail=True),
+        Polyline("IBVS hand path", i_hand, palette.CURRENT, 0.002, trail=True),
+        Polyline("PBVS hand path", p_hand, palette.ESTIMATE, 0.002, trail=True),
     ]
     view.cameras[0].image_rgb = image
     view.images = [

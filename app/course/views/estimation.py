@@ -152,7 +152,7 @@ def _trails(rows: list[dict], T_wc1: np.ndarray, key: Estimator) -> list[Polylin
         P = np.array([[r[f"{prefix}_{c}_mm"] for c in "xyz"] for r in rows]) / 1e3
         P = P[np.all(np.isfinite(P), axis=1)]
         if len(P) > 1:
-            out.append(Polyline(name, geo.transform_points(T_wc1, P), color, 0.002))
+            out.append(Polyline(name, geo.transform_points(T_wc1, P), color, 0.002, trail=True))
     return out
 
 

@@ -177,7 +177,7 @@ def draw_view(run: PointToLineLoop) -> View:
     lines = [
         Polyline("the line S1-S2", _line_points(S), GOAL, 0.003),
         Polyline("rod", P, TOOL, 0.008),
-        Polyline("tip path", np.vstack([run.tool_path(), P[:1]]), TOOL, 0.002),
+        Polyline("tip path", np.vstack([run.tool_path(), P[:1]]), TOOL, 0.002, trail=True),
     ]
     if not arm.error.zero:
         lines.append(

@@ -147,7 +147,7 @@ def draw_view(run: PointToPointLoop) -> View:
         )
     P, S = run.scene.tool_world(), run.scene.S[0]
     points = [PointSet("S", S[None], GOAL, 0.022), PointSet("tool point P", P[None], TOOL)]
-    lines = [Polyline("tool path", np.vstack([run.tool_path(), P[None]]), TOOL)]
+    lines = [Polyline("tool path", np.vstack([run.tool_path(), P[None]]), TOOL, trail=True)]
     if not arm.error.zero:
         lines.append(
             Polyline(

@@ -76,7 +76,7 @@ class PoseView:
             Frame("camera frame", T_world_cam, 0.06),
         ]
         lines = [
-            Polyline("end-effector path", self.ee_path(loop), EE_COLOR, 0.007),
+            Polyline("end-effector path", self.ee_path(loop), EE_COLOR, 0.007, trail=True),
             Polyline("straight line to e*", np.array([self.ee_path(loop)[0],
                      scene.T_world_ee_star()[:3, 3]]), GOAL_COLOR, 0.003),
         ]  # fmt: skip
@@ -109,7 +109,7 @@ class PoseView:
                                         self.marker.plane_side_m))  # fmt: skip
         if scene.eye_in_hand:
             lines.append(Polyline("camera path", self._camera_path(loop), (250, 200, 120),
-                                  0.002))  # fmt: skip
+                                  0.002, trail=True))  # fmt: skip
         return View(
             frames=frames,
             cameras=cameras,

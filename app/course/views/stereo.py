@@ -99,7 +99,11 @@ class PointServoView:
             cameras=frusta,
             points=[PointSet("tool point", P[None], palette.TOOL_POINTS[0], 0.02),
                     PointSet("goal point", goal[None], palette.TOOL_GOAL, 0.02)],
-            lines=[Polyline("trail", trail, palette.TOOL_POINTS[0])] if len(trail) > 1 else [],
+            lines=(
+                [Polyline("trail", trail, palette.TOOL_POINTS[0], trail=True)]
+                if len(trail) > 1
+                else []
+            ),
             arm_q=device.q.copy() if device.q.size else None,
             images=panels,
             plots=plots,
