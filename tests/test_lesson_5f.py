@@ -118,3 +118,26 @@ def test_interpolated_reference_tracks_a_straight_feature_trajectory() -> None:
     v_plain, w_plain = peak_speeds(plain.first)
     v_tracked, w_tracked = peak_speeds(tracked.first)
     assert v_tracked < 0.7 * v_plain and w_tracked < 0.5 * w_plain
+
+
+def test_the_plots_camera_errors_grow_with_the_run_and_start_over_with_a_new_one() -> None:
+    """The view computes each sample's camera error once; the rows equal the whole run's."""
+    from lessons.s5f_ibvs_vs_pbvs.measure import camera_errors
+    from lessons.s5f_ibvs_vs_pbvs.view import _RunErrors
+
+    errors = _RunErrors()
+    loop = LESSON.start(LESSON.defaults())
+    ibvs = loop.loops[0]
+    goal = np.eye(4)
+    for _ in range(3):
+        for _ in range(7):
+            loop.step()
+        rows = errors(ibvs, goal)
+        whole = camera_errors(ibvs.recorder.latest("T_cam_target"), goal)
+        np.testing.assert_array_equal(rows, whole)
+    fresh = LESSON.start({**LESSON.defaults(), "gain": 1.0}).loops[0]
+    for _ in range(30):
+        fresh.step()
+    np.testing.assert_array_equal(
+        errors(fresh, goal), camera_errors(fresh.recorder.latest("T_cam_target"), goal)
+    )

@@ -4,6 +4,8 @@ two runs stepped together (:class:`app.sim.side_by_side.SideBySide`)."""
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from app.control.interpolated_reference import InterpolatedReference
@@ -41,12 +43,40 @@ def _positive(values: np.ndarray) -> np.ndarray:
     return np.where(values > 0, values, np.nan)
 
 
+class _RunErrors:
+    """:func:`camera_errors` of a run's recorded poses, each sample's computed once: a run's
+    record only grows, so a view computes its new rows (the whole run at every view cost 21 ms
+    at sample 300). Starts over when the record is not the one it extended (a new run)."""
+
+    def __init__(self) -> None:
+        self._known: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # loop -> rows
+
+    def __call__(self, loop, goal: np.ndarray) -> np.ndarray:
+        poses = loop.recorder.latest("T_cam_target").reshape(-1, 4, 4)
+        known = self._known.get(loop)
+        if known is not None:
+            goal_seen, last_pose, rows = known
+            n = len(rows)
+            if not (np.array_equal(goal_seen, goal) and n <= len(poses) and n
+                    and np.array_equal(poses[n - 1], last_pose)):  # fmt: skip
+                known = None
+        if known is None:
+            rows = camera_errors(poses, goal)
+        elif len(rows) < len(poses):
+            rows = np.concatenate([rows, camera_errors(poses[len(rows) :], goal)])
+        if len(rows):
+            self._known[loop] = (goal.copy(), poses[len(rows) - 1].copy(), rows)
+        return rows
+
+
+_RUN_ERRORS = _RunErrors()
+
+
 def _plots(pair: SideBySide) -> list[Plot]:
     ibvs, pbvs = pair.loops
     goals = goal_T_cam_target(pair)
     t = [loop.recorder.latest("t").reshape(-1) for loop in pair.loops]
-    err = [camera_errors(loop.recorder.latest("T_cam_target"), g)
-           for loop, g in zip(pair.loops, goals, strict=True)]  # fmt: skip
+    err = [_RUN_ERRORS(loop, g) for loop, g in zip(pair.loops, goals, strict=True)]
     # Both on the longer run's time axis (the shorter one ends with NaN).
     n = max(len(x) for x in t)
     x = t[0] if len(t[0]) == n else t[1]
