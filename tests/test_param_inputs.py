@@ -9,6 +9,7 @@ import contextlib
 import time
 
 import pytest
+import tabs
 
 from app.course.lesson import get_lesson
 from app.course.runner import LessonRunner
@@ -80,12 +81,7 @@ class FakeGui:
 
 
 def wait_for(predicate, what: str, timeout: float = 10.0) -> None:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f"timed out waiting for {what}")
+    tabs.wait_for(predicate, timeout, what)
 
 
 @pytest.fixture

@@ -4,16 +4,13 @@ the files the tab receives are opened as a video and an image."""
 
 from __future__ import annotations
 
-import threading
-import time
-
 import cv2
 import msgspec
 import numpy as np
 import pytest
 import viser
 import zstandard
-from websockets.sync.client import connect
+from tabs import FakeTab, wait_for
 
 from app.course.lesson import get_lesson
 from app.course.runner import LessonRunner
@@ -22,27 +19,6 @@ from app.imaging.slide import plots_layout
 from app.ui.recorder import RECORD_LABEL, STOP_LABEL, Recorder
 
 LESSON = get_lesson("5d-resolved-rate")
-CAMERA = {
-    "type": "ViewerCameraMessage",
-    "wxyz": [1.0, 0.0, 0.0, 0.0],
-    "position": [0.0, -2.0, 1.0],
-    "fov": 1.0,
-    "near": 0.01,
-    "far": 100.0,
-    "image_height": 800,
-    "image_width": 1200,
-    "look_at": [0.0, 0.0, 0.0],
-    "up_direction": [0.0, 0.0, 1.0],
-}
-
-
-def wait_for(predicate, timeout: float = 60.0, what: str = "condition") -> None:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        time.sleep(0.02)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def _messages(raw: bytes) -> list[dict]:
@@ -53,26 +29,17 @@ def _messages(raw: bytes) -> list[dict]:
     return msgspec.msgpack.decode(inner)["messages"]
 
 
-class Tab:
+class Tab(FakeTab):
     """A browser tab as the server sees it, keeping the files it is sent (name -> bytes)."""
 
     def __init__(self, port: int):
-        self.ws = connect(
-            f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None
-        )
-        self.ws.send(msgspec.msgpack.encode(CAMERA))
         self.files: dict[str, bytes] = {}
         self._transfers: dict[str, dict] = {}
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
+        super().__init__(port)
 
-    def _read(self) -> None:
-        try:
-            for raw in self.ws:
-                for message in _messages(raw):
-                    self._take(message)
-        except Exception:
-            pass
+    def frame(self, raw: bytes) -> None:
+        for message in _messages(raw):
+            self._take(message)
 
     def _take(self, message: dict) -> None:
         kind = message.get("type")
@@ -85,16 +52,6 @@ class Tab:
                 data = b"".join(transfer["parts"][i] for i in range(transfer["part_count"]))
                 assert len(data) == transfer["size_bytes"]
                 self.files[transfer["filename"]] = data
-
-    def click(self, button) -> None:
-        """What the browser sends when the student clicks ``button``."""
-        uuid = button._impl.uuid
-        message = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": True}}
-        self.ws.send(msgspec.msgpack.encode(message))
-
-    def close(self) -> None:
-        self.ws.close()
-        self._reader.join(5)
 
 
 @pytest.fixture

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+import tabs
 
 from app.course.lesson import ParamError, get_lesson
 from app.course.runner import LessonRunner, RateMeter, Snapshot
@@ -20,15 +21,7 @@ IDEAL = {"robot": "ideal"}  # fast and exact: the runner's logic is under test, 
 
 
 def wait_for(predicate, timeout: float = 30.0, what: str = "condition") -> None:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        try:
-            if predicate():
-                return
-        except IndexError:  # no snapshot yet
-            pass
-        time.sleep(0.01)
-    raise AssertionError(f"timed out waiting for {what}")
+    tabs.wait_for(predicate, timeout, what, tolerate=(IndexError,))  # IndexError: no snapshot yet
 
 
 class Sink:

@@ -9,7 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from test_sessions import FakeTab, wait_for
+from tabs import FakeTab, wait_for
 
 from app.course.lesson import Check, CheckResult, Equation, Lesson, Param, Step
 from app.course.scene_loop import SceneLoop

@@ -1,6 +1,6 @@
 """Per-tab sessions, in-process and without a browser: independence, freeing, bad input.
 
-A tab is faked at the protocol level: a websocket that reports a viewer camera (viser counts
+A tab is faked at the protocol level (tests/tabs.py): a websocket that reports a viewer camera
 a client as connected from its first camera message) and drains what the server sends.
 """
 
@@ -8,13 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import html
-import threading
-import time
 
-import msgspec
 import pytest
-import viser
-from websockets.sync.client import connect
+from tabs import FakeTab, wait_for
 
 from app.course.lesson import get_lesson
 from app.ui.param_inputs import note_markdown
@@ -22,62 +18,6 @@ from app.ui.server import Course
 
 LESSON = get_lesson("5d-resolved-rate")
 SECOND = dataclasses.replace(LESSON, id="5d-copy", title="A second lesson for the picker")
-CAMERA = {
-    "type": "ViewerCameraMessage",
-    "wxyz": [1.0, 0.0, 0.0, 0.0],
-    "position": [0.0, -2.0, 1.0],
-    "fov": 1.0,
-    "near": 0.01,
-    "far": 100.0,
-    "image_height": 800,
-    "image_width": 1200,
-    "look_at": [0.0, 0.0, 0.0],
-    "up_direction": [0.0, 0.0, 1.0],
-}
-
-
-def wait_for(predicate, timeout: float = 60.0, what: str = "condition") -> None:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        time.sleep(0.02)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
-class FakeTab:
-    """A browser tab as the server sees it."""
-
-    def __init__(self, port: int):
-        self.ws = connect(
-            f"ws://127.0.0.1:{port}",
-            subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None,
-        )
-        self.ws.send(msgspec.msgpack.encode(CAMERA))
-        self.bytes_received = 0
-        self._drain = threading.Thread(target=self._read, daemon=True)
-        self._drain.start()
-
-    def _read(self) -> None:
-        try:
-            for message in self.ws:
-                self.bytes_received += len(message)
-        except Exception:
-            pass
-
-    def type_into(self, handle, value) -> None:
-        """What the browser sends when the student changes an input (as viser 1.1's client)."""
-        message = {
-            "type": "GuiUpdateMessage",
-            "uuid": handle._impl.uuid,
-            "updates": {"value": value},
-        }
-        self.ws.send(msgspec.msgpack.encode(message))
-
-    def close(self) -> None:
-        self.ws.close()
-        self._drain.join(5)
 
 
 @pytest.fixture

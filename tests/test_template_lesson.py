@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_sessions import FakeTab, wait_for  # tests/ is on sys.path (pytest prepends it)
+from tabs import FakeTab, wait_for  # tests/ is on sys.path (pytest prepends it)
 
 from app.control import ibvs
 from app.control.ibvs import JacobianAt
