@@ -1,7 +1,8 @@
 """Per-tab sessions, in-process and without a browser: independence, freeing, bad input.
 
 A tab is faked at the protocol level (tests/tabs.py): a websocket that reports a viewer camera
-a client as connected from its first camera message) and drains what the server sends.
+(viser counts a client as connected from its first camera message) and drains what the server
+sends.
 """
 
 from __future__ import annotations
