@@ -17,7 +17,6 @@ beside b2, over b2's own).
 
 from __future__ import annotations
 
-import contextlib
 import html
 import threading
 import time
@@ -27,6 +26,7 @@ from app.course.lesson import Lesson, Param, ParamError
 from app.course.runner import LessonRunner, Snapshot
 from app.ui.box_typing import BoxTyping, Heard
 from app.ui.widgets import (
+    Quiet,
     Reading,
     add_param_input,
     format_value,
@@ -73,7 +73,7 @@ class ParamInputs:
         self._notes: dict[str, Any] = {}  # parameter -> the notice line of its folder
         self._note_lines: list[Any] = []  # those lines, one per folder
         self._boxes: dict[str, BoxTyping] = {}  # slider -> what its numbers are
-        self._quiet = threading.local()  # set while the panel itself writes an input
+        self._quiet = Quiet()  # on while the panel itself writes an input
         self._typing = threading.RLock()  # one input's value read and put back at a time
         self._settle: dict[str, threading.Timer] = {}  # typing waiting to be read
         self._closed = False
@@ -95,19 +95,10 @@ class ParamInputs:
                 self._note_lines.append(note)
 
     # --- what an input sent (viser's threads) ------------------------------------------
-    @contextlib.contextmanager
-    def _quietly(self):
-        """Inside: the panel writes inputs itself, so their callbacks must not echo back."""
-        self._quiet.on = True
-        try:
-            yield
-        finally:
-            self._quiet.on = False
-
     def _changed(self, param: Param, raw: Any) -> None:
         """What an input sent: used now, held until the typing stops, or refused and put back,
         and said why (one line)."""
-        if getattr(self._quiet, "on", False) or self._closed:
+        if self._quiet.on or self._closed:
             return
         with self._typing:
             name = param.name
@@ -144,7 +135,7 @@ class ParamInputs:
             used = to_widget_value(param, runner.latest(name))
             handle = self.handles.get(name)
             if handle is not None and handle.value != used:
-                with self._quietly():
+                with self._quiet():
                     handle.value = used
         self._say(name, notice)
         runner.refresh()
@@ -204,11 +195,11 @@ class ParamInputs:
             handle = self.handles.get(name)
             shown = to_widget_value(self.lesson.param(name), value)
             if handle is not None and handle.value != shown:
-                with self._typing, self._quietly():
+                with self._typing, self._quiet():
                     handle.value = shown
                     self._say(name, "")  # a value set for the student: no old warning stays
         for name, value in snap.reverted.items():  # refused by the loop itself (its notice)
-            with self._typing, self._quietly():
+            with self._typing, self._quiet():
                 self.handles[name].value = to_widget_value(self.lesson.param(name), value)
                 self._say(name, snap.notice, status=False)
 

@@ -12,7 +12,6 @@ runner's thread calls :meth:`Session.show` with snapshots, at most 30 times a se
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import threading
 import time
@@ -34,6 +33,7 @@ from app.ui.recorder import Recorder
 from app.ui.retire import retire
 from app.ui.scene3d import VIEWPOINT, SceneView
 from app.ui.text import equation_markdown, escape
+from app.ui.widgets import Quiet
 
 __all__ = ["RUN_BUTTONS", "Session", "lesson_label"]
 
@@ -67,7 +67,7 @@ class Session:
         self.frames_sent = 0  # camera images sent to the panel, for benchmarks
         self.views_shown = 0  # views of the current lesson drawn in full (tests poll it)
         self._switch = threading.Lock()  # one lesson change at a time
-        self._quiet = threading.local()  # set while the session itself writes the picker
+        self._quiet = Quiet()  # on while the session itself writes the picker
         self._handles: list[Any] = []
         self.inputs: ParamInputs | None = None  # the Parameters tab of the current lesson
         self.figures: FigureColumn | None = None  # the current lesson's images, readout, plots
@@ -110,7 +110,7 @@ class Session:
             runner.refresh()
             label = lesson_label(lesson)
             if self.picker.value != label:
-                with self._quietly():
+                with self._quiet():
                     self.picker.value = label
 
     def _drop_lesson(self) -> None:
@@ -192,17 +192,8 @@ class Session:
         self._next_plot = 0.0
 
     # --- callbacks (viser's threads): hand values to the runner ------------------------
-    @contextlib.contextmanager
-    def _quietly(self):
-        """Inside: the session writes inputs itself, so their callbacks must not echo back."""
-        self._quiet.on = True
-        try:
-            yield
-        finally:
-            self._quiet.on = False
-
     def _picked(self, event) -> None:
-        if not getattr(self._quiet, "on", False):
+        if not self._quiet.on:
             self.open(self._labels[event.target.value])
 
     def _run_command(self, name: str) -> None:

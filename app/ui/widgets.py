@@ -21,7 +21,9 @@ before anyone could say so), so that :func:`read_input` sees 2.5 and says it use
 
 from __future__ import annotations
 
+import contextlib
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -103,6 +105,26 @@ def to_widget_value(param: Param, value: Any) -> Any:
     if param.kind == "choice":
         return param.choice_label(value)  # a dropdown shows (and sends) labels
     return value
+
+
+class Quiet:
+    """Says, per thread, that the UI itself is writing an input, whose callback must then not
+    hand the value back: ``with quiet():`` around the write, ``if quiet.on:`` in the callback."""
+
+    def __init__(self) -> None:
+        self._local = threading.local()
+
+    @property
+    def on(self) -> bool:
+        return getattr(self._local, "on", False)
+
+    @contextlib.contextmanager
+    def __call__(self):
+        self._local.on = True
+        try:
+            yield
+        finally:
+            self._local.on = False
 
 
 @dataclass(frozen=True)
