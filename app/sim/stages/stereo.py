@@ -39,6 +39,7 @@ from app.core.fault import ServoFault, raise_view_fault
 from app.estimation.stereo import triangulate_rig
 from app.robot.devices import Device, PandaArm
 from app.sim.pipeline import Command, LoopSettings, Pipeline, Seen
+from app.sim.stages.extract import ProjectionWithNoise
 from app.sim.trace import Trace
 from app.world.configurations import reach
 from app.world.stereo_rig import RigCamera, StereoRig
@@ -160,23 +161,18 @@ class RigProjections:
 
 
 # --- stage 2: extract --------------------------------------------------------------------------
-class MeasuredPixels:
-    """Stage 2: the true pixels plus Gaussian noise of ``settings.noise_px`` on each
-    coordinate, point set after point set from the run's seeded generator (none drawn when
-    the noise is 0); :class:`ServoFault` when a noisy pixel falls off its camera's sensor."""
+class MeasuredPixels(ProjectionWithNoise):
+    """Stage 2: :class:`~app.sim.stages.extract.ProjectionWithNoise`, and
+    :class:`ServoFault` when a noisy pixel falls off its camera's sensor."""
 
     def extract(
         self, seen: Seen, rng: np.random.Generator, settings: LoopSettings
     ) -> dict[str, np.ndarray]:
-        out = {}
-        for name, proj in seen.projections.items():
-            px = proj.px
-            if settings.noise_px > 0:
-                px = px + rng.normal(0.0, settings.noise_px, px.shape)
+        out = super().extract(seen, rng, settings)
+        for name, px in out.items():
             cam = seen.extra["cameras"][name]
             if not np.all(cam.intrinsics.in_image(px)):
                 raise ServoFault(f"a measured point fell off {cam.name}'s sensor")
-            out[name] = px
         return out
 
 
