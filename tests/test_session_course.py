@@ -80,7 +80,7 @@ def test_ticks_stay_across_lessons_and_the_last_step_opens_the_next(tab_session)
     assert not first_figures.panel.visible, "the first lesson's figure column is hidden at once"
     wait_for(lambda: first_figures.panel._impl.removed, what="the old column to be removed")
     assert len(session.client.gui._panel_handle_from_uuid) == 1, "one figure column, no more"
-    assert set(session._images) == {"image 0", "image 1", "image 2"}
+    assert set(session.figures.images) == {"image 0", "image 1", "image 2"}
     assert session.guide.next_lesson is None, "the last lesson has no next"
     md = session.course_map.text.content
     assert "·✓ 1 of 1 done" in md and "·○ 0 of 1 done ◀ **you are here**" in md

@@ -207,14 +207,16 @@ def test_view_items_that_come_and_go_are_added_and_removed() -> None:
         wait_for(lambda: course.sessions, what="a session")
         (session,) = course.sessions.values()
         wait_for(lambda: session.views_shown > 0, what="the first view")
-        assert set(session._images) == {"first"} and session.plots is None
+        assert set(session.figures.images) == {"first"} and session.plots is None
         assert len([n for n in session.scene.handles if n.startswith("/frame/")]) == 1
         session.inputs.handles["extra"].value = True
-        wait_for(lambda: set(session._images) == {"first", "second"}, what="the second panel")
+        wait_for(
+            lambda: set(session.figures.images) == {"first", "second"}, what="the second panel"
+        )
         wait_for(lambda: "/frame/b" in session.scene.handles, what="the second frame")
         wait_for(lambda: session.plots is not None and "p" in session.plots.charts, what="a plot")
         session.inputs.handles["extra"].value = False
-        wait_for(lambda: set(session._images) == {"first"}, what="the panel to go")
+        wait_for(lambda: set(session.figures.images) == {"first"}, what="the panel to go")
         wait_for(lambda: "/frame/b" not in session.scene.handles, what="the frame to go")
         wait_for(lambda: not session.plots.charts, what="the plot to go")
     finally:

@@ -143,7 +143,6 @@ class Session:
         add = self._add
         first = runner.loop.view()
         self.figures = FigureColumn(gui, first)
-        self._images = self.figures.images  # panel name -> image handle (tests read it)
         add(gui.add_markdown(f"**{escape(lesson.title)}** · {escape(lesson.summary)}"))
         self.status = add(gui.add_markdown("starting…"))
         animated = getattr(runner.loop, "animated", True)  # a static scene has no time to run
