@@ -96,6 +96,11 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="instead: the image-plane frame rate and server CPU with one chromium tab",
     )
+    bench.add_argument(
+        "--runner",
+        action="store_true",
+        help="instead: simulated seconds per wall second of the lesson runner at x1 and x4",
+    )
     return parser
 
 
@@ -450,6 +455,8 @@ def _bench(args) -> int:
     info = machine()
     if args.course:
         return _bench_course(args, info)
+    if args.runner:
+        return _bench_runner(args, info)
     results = run_all(quick=args.quick)
     if args.json:
         print(json.dumps({**results, "machine": info}))
@@ -462,6 +469,17 @@ def _bench(args) -> int:
         "  reference (same kind of machine): ViSP C++ 4 pts ~7-9 us, 100 pts ~90 us; "
         "Corke's MVT 4 pts ~250 us"
     )
+    return 0
+
+
+def _bench_runner(args, info: dict) -> int:
+    from benchmarks.runner_speed import print_table, run
+
+    results = run(window_s=2.0, best_of=1) if args.quick else run()
+    if args.json:
+        print(json.dumps({**results, "machine": info}))
+    else:
+        print_table(results)
     return 0
 
 

@@ -210,3 +210,21 @@ def test_a_video_into_a_file_that_is_a_directory_is_refused_as_typed(tmp_path) -
     done = vservo("run", "5d-resolved-rate", "--video", str(a_file / "run.mp4"))
     assert done.returncode == 2 and "does not exist" in done.stderr
     assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1
+
+
+def test_bench_runner_prints_the_achieved_speeds(monkeypatch, capsys) -> None:
+    """`vservo bench --runner --quick --json`: the runner benchmark's figures, one JSON object."""
+    from benchmarks import runner_speed
+
+    asked = {}
+
+    def fake_run(window_s: float = 6.0, best_of: int = 3, **_):
+        asked.update(window_s=window_s, best_of=best_of)
+        return {"5d_panda_x4": {"achieved": 3.9, "views_per_s": 8.0, "all_achieved": [3.9],
+                                "stopped": False}}  # fmt: skip
+
+    monkeypatch.setattr(runner_speed, "run", fake_run)
+    assert main(["bench", "--runner", "--quick", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["5d_panda_x4"]["achieved"] == 3.9 and "machine" in out
+    assert asked == {"window_s": 2.0, "best_of": 1}
