@@ -10,8 +10,10 @@ import numpy as np
 
 from app.control.ibvs import DepthIn, JacobianAt
 from app.core import geometry as geo
+from app.core.camera import Camera, Intrinsics
 from app.course.lesson import Check, CheckResult, Claim, Equation, Lesson, Step
 from app.course.runs.ibvs import PARAMS, EstimatedCamera, build, configure
+from app.course.runs.tracked_image import Features
 from app.robot.devices import Robot
 from app.sim.visp_reference import visp_ibvs_4pts
 from app.world.scene import square_target
@@ -163,6 +165,48 @@ STEPS = (
         tries={"robot": "ideal", "start": "0,0,0.75,0,0,180"},
     ),
     Step(
+        "Features from the image",
+        "So far the law was fed the true projections. A real loop first has to *find* the "
+        "dots in each camera image (Section VI). With features = tracked in the image, each "
+        "sample renders what the camera sees, and each dot is searched in a window (blue) "
+        "centred on its last position: threshold, then the first moments of the dark region "
+        "(VI-D's first method). The tracked centroids are within about 0.09 px of the true "
+        "projections, and the run ends where the true-projection run ends.",
+        "Set features = tracked in the image and play; then lower contrast to 0.5 and add "
+        "sensor_noise = 5 while it runs: the dots stay found.",
+        lambda loop, p: p["features"] == Features.TRACKED and loop.converged,
+        setup={},
+        tries={"features": "tracked"},
+    ),
+    Step(
+        "When the tracker loses a dot",
+        "A window only sees its own few pixels: if something covers the dot, or the dot moves "
+        "further in one sample than the window allows, the tracker has nothing to measure, and "
+        "the run stops with the tracker's reason, naming the dot.",
+        "Set occluder_width_px = 30 and occluder_x_px = 380 and play: the top dot runs "
+        "under the bar, and the run stops. (Put the bar on a dot before playing, and the "
+        "tracker cannot even start.)",
+        lambda loop, p: loop.stopped and "tracker lost" in (loop.stop_reason or ""),
+        setup={"features": "tracked"},
+        tries={"occluder_width_px": 30.0, "occluder_x_px": 380.0},
+    ),
+    Step(
+        "An observer through the occlusion",
+        "VI-D: an observer notes that a feature disappeared and keeps predicting it from its "
+        "observed motion. Each dot gets an alpha-beta filter; while the dot is under the bar "
+        "its predicted position stands in for the measurement and its window moves on with "
+        "it, until the dot comes out and is measured again.",
+        "Set coast_samples = 20 and play again: the top dot is predicted (its window keeps "
+        "moving) for a few samples under the bar, and the run converges in as many samples as "
+        "without the bar. With occluder_width_px = 40 the occlusion lasts longer than a "
+        "constant-velocity guess holds, and the observer gives up.",
+        lambda loop, p: (
+            p["coast_samples"] > 0 and loop.converged and getattr(loop.extract, "coasted", 0) > 0
+        ),
+        setup={"features": "tracked", "occluder_width_px": 30.0, "occluder_x_px": 380.0},
+        tries={"coast_samples": 20},
+    ),
+    Step(
         "Delay and gain",
         "The loop is a discrete-time system (Section VII): with d samples of delay the error "
         "obeys e[k+1] = e[k] - K T e[k-d]. Delay first makes the error overshoot and "
@@ -305,6 +349,50 @@ def check_reference() -> CheckResult:
     )
 
 
+TRACKER_ACCURACY_PX = 0.2  # tracked centroids this close to the true projections [px]
+TRACKED_END_PX = 0.1  # the tracked run ends this close to the true run's final error [px] ...
+
+
+def true_pixels(trace) -> np.ndarray:
+    """The true projections (N, k, 2) [px] of the target's points at every sample."""
+    camera = Camera(Intrinsics())
+    points = square_target(trace.meta["params"]["side"])
+    pixels = [camera.project(geo.transform_points(T, points)).px for T in trace.T_cam_target]
+    return np.array(pixels).reshape(len(trace), len(points), 2)
+
+
+def check_tracked_features() -> CheckResult:
+    claims, parts = [], []
+    for robot in (Robot.IDEAL, Robot.PANDA):
+        ideal = LESSON.run(robot=robot)
+        tracked = LESSON.run(robot=robot, features=Features.TRACKED)
+        truth = true_pixels(tracked)
+        measured = tracked.features_px.reshape(truth.shape)
+        if not len(tracked):  # it stopped before its first sample
+            parts.append(f"{robot}: the tracked run stopped at once: {tracked.stop_reason}")
+            claims.append(Claim.holds(f"{robot}-converges", False))
+            continue
+        accuracy = float(np.linalg.norm(measured - truth, axis=2).max())
+        desired = tracked.features_desired_px[-1].reshape(-1, 2)
+        end_tracked = float(np.linalg.norm(truth[-1] - desired))
+        end_true = float(np.linalg.norm(true_pixels(ideal)[-1] - desired))
+        parts.append(
+            f"{robot}: tracked run {tracked.stop_reason} in {len(tracked)} samples (true "
+            f"projections: {len(ideal)}), tracker within {accuracy:.3f} px of the truth, final "
+            f"true error {end_tracked:.4f} px vs {end_true:.4f} px"
+        )
+        claims += [
+            Claim.holds(f"{robot}-converges", tracked.stop_reason == "converged"),
+            Claim.below(f"{robot}-tracker-accuracy-px", accuracy, TRACKER_ACCURACY_PX),
+            Claim.below(
+                f"{robot}-final-error-gap-px",
+                abs(end_tracked - end_true),
+                TRACKED_END_PX + accuracy,
+            ),  # fmt: skip
+        ]
+    return CheckResult.of("; ".join(parts), *claims)
+
+
 def check_panda() -> CheckResult:
     trace = LESSON.run(robot=Robot.PANDA, **_visp_params(), tolerance_px=0.01)
     m = trace.metrics()
@@ -348,6 +436,13 @@ CHECKS = (
         check_reference,
     ),
     Check("panda-converges", "the same run on the Panda converges to the goal", check_panda),
+    Check(
+        "tracked-features-converge",
+        "with the dots tracked in the rendered image (threshold and moments, VI-D) the run "
+        "converges on the ideal device and the Panda and ends within 0.1 px plus the tracker's "
+        "accuracy of the true-projection run",
+        check_tracked_features,
+    ),
 )
 
 LESSON = Lesson(

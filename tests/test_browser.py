@@ -97,7 +97,7 @@ def inside_window(locator) -> bool:
 
 def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     page.locator("canvas").first.wait_for(state="visible")
-    page.get_by_text("Step 1 of 8", exact=False).wait_for()
+    page.get_by_text(f"Step 1 of {len(LESSON.steps)}", exact=False).wait_for()
     session = session_of(course)
     runner = session.runner
     poll(lambda: session.frames_sent >= 1, "the first camera image", page=page)
@@ -107,7 +107,10 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     image = page.get_by_text("camera image", exact=True).locator("xpath=following-sibling::*")
     image = image.locator("img")
     status = page.get_by_text("· sample 0 ·", exact=False)
-    step = [page.get_by_text(text, exact=False) for text in ("Step 1 of 8", "Try this:")]
+    step = [
+        page.get_by_text(text, exact=False)
+        for text in (f"Step 1 of {len(LESSON.steps)}", "Try this:")
+    ]
     buttons = [page.get_by_role("button", name=name, exact=True) for name in RUN_BUTTONS]
     for what in (image, status, *buttons, *step):
         assert inside_window(what), f"{what} is outside the 1400 x 900 window"
@@ -180,7 +183,7 @@ def test_the_course_in_a_browser(course, page, tmp_path) -> None:
     page.get_by_role("button", name=next_lesson).click()
     poll(lambda: session.lesson.id == SECOND.id, "the next lesson", page=page)
     expect(page.get_by_text(SECOND.title, exact=False).first).to_be_visible()
-    expect(page.get_by_text("Step 1 of 8", exact=False)).to_be_visible()
+    expect(page.get_by_text(f"Step 1 of {len(LESSON.steps)}", exact=False)).to_be_visible()
     expect(page.get_by_text("camera image", exact=True)).to_have_count(1)
     assert not runner.alive and session.runner.alive
 

@@ -364,3 +364,34 @@ def test_5f_calibration_fails_on_an_ibvs_goal_image_predicted_not_taught(monkeyp
 def test_5f_straightness_fails_on_ibvs_depths_twice_the_truth(monkeypatch, check_fails):
     monkeypatch.setattr(ibvs.ResolvedRateIbvs, "depths", _depths_twice_the_truth())
     check_fails(LESSON_5F, "straight-3d-vs-straight-image", "ibvs-image-paths-straighter")
+
+
+# --- 5d: the dots tracked in the image ------------------------------------------------------
+
+
+def test_tracked_features_fail_on_a_biased_centroid(monkeypatch, check_fails) -> None:
+    """Binary moments of the region shifted by half a pixel (a centroid taken from the
+    thresholded mask's bounding box corner, say): the tracker's accuracy claim breaks."""
+    from app.tracking import blobs
+
+    find_blob = blobs.find_blob
+
+    def biased(window, settings):
+        found = find_blob(window, settings)
+        if isinstance(found, str):
+            return found
+        return blobs.Blob(found.centre + 0.5, found.area, found.ellipse, found.touches_border)
+
+    monkeypatch.setattr(blobs, "find_blob", biased)
+    check_fails(get_lesson("5d-resolved-rate"), "tracked-features-converge",
+                "ideal-tracker-accuracy-px", "panda-tracker-accuracy-px")  # fmt: skip
+
+
+def test_tracked_features_fail_when_the_tracker_loses_a_dot(monkeypatch, check_fails) -> None:
+    """A search window too small for the dots: the tracker loses one and the run stops."""
+    from app.course.runs import tracked_image
+
+    small = tracked_image.DotSettings(window_px=12)
+    monkeypatch.setattr(tracked_image, "DotSettings", lambda window_px: small)
+    check_fails(get_lesson("5d-resolved-rate"), "tracked-features-converge",
+                "ideal-converges", "panda-converges")  # fmt: skip

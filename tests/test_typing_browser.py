@@ -84,7 +84,9 @@ def test_typing_into_a_slider_box_and_a_text_field(monkeypatch, tmp_path) -> Non
                 poll(lambda: session.lesson.id == "5d-resolved-rate", "lesson 5d", page)
                 # The old lesson's panel is hidden, then removed (app.ui.retire): click the new
                 # lesson's Parameters tab, not the old one that may still be on the page.
-                page.get_by_text("Step 1 of 8", exact=False).wait_for()
+                page.get_by_text(
+                    f"Step 1 of {len(lessons['5d-resolved-rate'].steps)}", exact=False
+                ).wait_for()
                 expect(page.get_by_role("tab", name="Parameters")).to_have_count(1)
                 page.get_by_role("tab", name="Parameters").click()
                 type_into(slider_box(page, "gain [1/s]"), "1.5")

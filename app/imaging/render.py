@@ -25,6 +25,7 @@ DESIRED = (90, 220, 90)  # green: the taught image
 TRAIL = (40, 120, 200)
 ERROR = (60, 60, 230)  # red: error vectors f_d - f
 WARNING = (0, 0, 255)
+WINDOW = (230, 200, 60)  # light blue: a tracker's search windows
 SHIFT = 4  # fractional bits of OpenCV's sub-pixel drawing
 SUB = 1 << SHIFT
 OUTSIDE_INSET = 6.0  # [px] how far inside the border an outside-feature arrow ends
@@ -38,6 +39,7 @@ class Overlay:
     desired_px: np.ndarray | None = None  # (N,2) desired features
     trails_px: np.ndarray | None = None  # (M,N,2) past features, oldest first
     message: str = ""  # a warning written across the top (e.g. a stop reason)
+    windows_px: np.ndarray | None = None  # (N,4) a tracker's search windows, x, y, w, h
 
 
 class TargetRenderer:
@@ -135,12 +137,22 @@ class TargetRenderer:
         return image
 
     @staticmethod
+    def draw_overlay(image: np.ndarray, overlay: Overlay) -> None:
+        """``overlay``'s marks and message on ``image`` (BGR, in place)."""
+        TargetRenderer._draw(image, overlay)
+        if overlay.message:
+            draw_message(image, overlay.message)
+
+    @staticmethod
     def _draw(image: np.ndarray, overlay: Overlay) -> None:
         def pt(p) -> tuple[int, int] | None:
             if not np.all(np.isfinite(p)) or np.any(np.abs(p) > 1e5):
                 return None
             return (int(round(p[0] * SUB)), int(round(p[1] * SUB)))
 
+        if overlay.windows_px is not None:
+            for x, y, w, h in np.asarray(overlay.windows_px, dtype=int).reshape(-1, 4):
+                cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), WINDOW, 1, cv2.LINE_AA)
         if overlay.trails_px is not None and len(overlay.trails_px) > 1:
             trails = np.asarray(overlay.trails_px, dtype=float)
             for i in range(trails.shape[1]):

@@ -8,6 +8,7 @@ from app.course.lesson import Choice, Equation, Param, Step, borrow_param
 from app.course.runs import ibvs as ibvs_run
 from app.course.runs import pbvs as pbvs_run
 from app.course.runs.pbvs import CAL
+from app.course.runs.tracked_image import IMAGE_PARAMS
 from app.sim.pose_loop import chord_deviation
 from lessons.s5f_ibvs_vs_pbvs.measure import (
     GOAL_MM,
@@ -81,6 +82,7 @@ PARAMS = (
            "below this (and the rotation error below 0.05 deg)"),
     _as_in(pbvs_run, "max_steps"),
     _as_in(ibvs_run, "seed"),
+    *IMAGE_PARAMS,
 )  # fmt: skip
 
 EQUATIONS = (

@@ -8,12 +8,13 @@ from app.course.lesson import resolve_params
 from app.course.runs import ibvs as ibvs_run
 from app.course.runs import pbvs as pbvs_run
 from app.course.runs.pbvs import STATIONING
+from app.course.runs.tracked_image import IMAGE_PARAMS
 from app.sim.pose_loop import Setup
 from app.sim.side_by_side import SideBySide
 from lessons.s5f_ibvs_vs_pbvs.measure import IBVS_GOAL
 
 _SHARED = ("robot", "side", "period", "noise_px", "focal_error", "hand_eye_error_mm",
-           "hand_eye_error_deg", "max_steps", "seed")  # fmt: skip
+           "hand_eye_error_deg", "max_steps", "seed", *(p.name for p in IMAGE_PARAMS))  # fmt: skip
 
 
 def ibvs_params(params) -> dict:

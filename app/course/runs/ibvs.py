@@ -21,7 +21,14 @@ from app.core.camera import Camera, Intrinsics
 from app.core.choice import Choice
 from app.core.errors import hand_eye_estimate
 from app.course.lesson import Param, ParamError
+from app.course.runs.tracked_image import (
+    IMAGE_PARAMS,
+    configure_image,
+    target_picture,
+    track_in_image,
+)
 from app.course.views.servo import ServoView
+from app.imaging.render import TargetRenderer
 from app.robot.devices import IdealDevice, PandaArm, Robot, panda_home_T_world_ee
 from app.sim.pipeline import LoopSettings
 from app.sim.servo_loop import ServoLoop
@@ -103,6 +110,7 @@ PARAMS = (
     Param.int("max_steps", 1000, low=1, high=20000, unit="samples",
               help="samples before the run gives up"),
     Param.int("seed", 0, low=0, high=2**31 - 1, help="seed of the pixel noise", live=False),
+    *IMAGE_PARAMS,
 )  # fmt: skip
 
 
@@ -134,6 +142,7 @@ def build(params) -> ServoLoop:
     loop = ServoLoop(
         scene, controller, device.T_ee_cam, LoopSettings(), params["seed"], meta, ServoView()
     )
+    track_in_image(loop, target_picture(TargetRenderer(camera.intrinsics, points)), params)
     configure(loop, params)
     return loop
 
@@ -168,6 +177,7 @@ def configure(loop: ServoLoop, params) -> None:
         )
     loop.controller.set_intrinsics(estimated)
     loop.settings.take(params)
+    configure_image(loop, params)
     loop.recorder.meta.update(
         params=dict(params),
         seed=params["seed"],

@@ -20,6 +20,7 @@ from app.core.choice import Choice
 from app.core.errors import hand_eye_estimate
 from app.course.lesson import Param, ParamError, borrow_param
 from app.course.runs import ibvs as ibvs_run
+from app.course.runs.tracked_image import IMAGE_PARAMS, configure_image, track_in_image
 from app.course.views.pose import PoseView
 from app.estimation.square_pose import PnpMethod
 from app.robot.devices import Robot
@@ -121,6 +122,7 @@ PARAMS = (
                 help="... and the estimated rotation error below this"),
     _as_in_5d("max_steps", default=1500),
     _as_in_5d("seed"),
+    *IMAGE_PARAMS,
 )  # fmt: skip
 
 
@@ -165,8 +167,12 @@ def build(params) -> PoseServoLoop:
         "T_world_target": scene.T_world_target.tolist(),
         "intrinsics_true": scene.camera.intrinsics.as_dict(),
     }
+    view = PoseView(scene)
     loop = PoseServoLoop(scene, params["setup"], LoopSettings(), PoseSettings(),
-                         params["seed"], meta, PoseView(scene))  # fmt: skip
+                         params["seed"], meta, view)  # fmt: skip
+    track_in_image(
+        loop, lambda seen: view.picture(seen.T_cam_target, seen.extra.get("T_cam_marker")), params
+    )
     configure(loop, params)
     return loop
 
@@ -183,6 +189,7 @@ def configure(loop: PoseServoLoop, params) -> None:
     )
     p.tolerance_mm, p.tolerance_deg = params["tolerance_mm"], params["tolerance_deg"]
     loop.settings.take(params)
+    configure_image(loop, params)
     loop.recorder.meta.update(
         params=dict(params),
         seed=params["seed"],

@@ -24,6 +24,7 @@ from app.course.view import (
     TexturedPlane,
     View,
 )
+from app.course.views.tracked import tracked_image
 from app.imaging.render import BACKGROUND, Overlay, TargetRenderer
 from app.sim.pose_loop import BIASED_GOAL_MM, ECL, PoseScene, PoseServoLoop, chord_deviation
 
@@ -164,6 +165,22 @@ class PoseView:
         now = loop.scene.device.T_world_cam()[:3, 3][None]
         return np.concatenate([past[:, :3, 3], now])
 
+    def picture(
+        self,
+        T_cam_target: np.ndarray,
+        T_cam_marker: np.ndarray | None = None,
+        overlay: Overlay | None = None,
+    ) -> np.ndarray:
+        """The camera's BGR image of the target and, on a standing camera, of the (nearer)
+        hand marker, with ``overlay`` on top."""
+        if self.marker is None or T_cam_marker is None:
+            return self.target.render(T_cam_target, overlay)
+        bgr = self.target.render(T_cam_target)
+        front = self.marker.render(T_cam_marker, overlay)
+        covered = np.any(front != np.array(BACKGROUND, np.uint8), axis=2)
+        bgr[covered] = front[covered]
+        return bgr
+
     def image(self, loop: PoseServoLoop) -> np.ndarray:
         """The camera image (RGB) with the features the estimate used, their trails, where
         they are at e*; before the first sample or after a failure, the true projections."""
@@ -179,15 +196,18 @@ class PoseView:
                 [obs.target.px] + ([obs.marker.px] if loop.observes_ee else [])
             )
         trails = rec.latest("features_px", TRAIL_SAMPLES).reshape(-1, n, 2)
-        overlay = Overlay(features, loop.desired_px, trails, loop.stop_reason if failed else "")
+        message = loop.stop_reason if failed else ""
+        overlay = Overlay(features, loop.desired_px, trails, message)
+        tracked = tracked_image(loop)
+        if tracked is not None:  # what the tracker saw at the last sample, and its windows
+            bgr, windows, found = tracked
+            overlay = Overlay(found, loop.desired_px, trails, message, windows)
+            TargetRenderer.draw_overlay(bgr, overlay)
+        else:
+            bgr = self.picture(obs.T_cam_target, obs.T_cam_marker, overlay)
         if self.marker is None:
-            bgr = self.target.render(obs.T_cam_target, overlay)
             label = "hand camera: the target's 4 dots"
         else:
-            bgr = self.target.render(obs.T_cam_target)  # the target, then the (nearer) marker
-            front = self.marker.render(obs.T_cam_marker, overlay)
-            covered = np.any(front != np.array(BACKGROUND, np.uint8), axis=2)
-            bgr[covered] = front[covered]
             label = "standing camera: target" + (" and hand marker" if loop.observes_ee else "")
         cv2.putText(bgr, label, (10, bgr.shape[0] - 14), cv2.FONT_HERSHEY_SIMPLEX, 0.55,
                     (230, 230, 230), 1, cv2.LINE_AA)  # fmt: skip

@@ -25,6 +25,7 @@ from app.course.view import (
     TexturedPlane,
     View,
 )
+from app.course.views.tracked import tracked_image
 from app.course.views.trails import feature_trails, under_marks
 from app.imaging.render import TRAIL, Overlay
 from app.imaging.target_layers import LayeredTargetRenderer, TargetLayer
@@ -188,6 +189,11 @@ class ServoView:
         message = loop.stop_reason if failed else ""
         overlay = Overlay(features, desired, trails, message)
         layer = self.renderer.target_layer(T_cam_target)
+        tracked = tracked_image(loop)
+        if tracked is not None:  # what the tracker saw at the last sample, and its windows
+            image, windows, found = tracked
+            layer = TargetLayer(T_cam_target, image)
+            overlay = Overlay(found, desired, trails, message, windows)
         return ImagePanel(
             "camera image",
             self.renderer.with_marks(layer, overlay)[:, :, ::-1],

@@ -1,0 +1,21 @@
+"""What a loop that tracks its features in the camera image shows of it
+(:class:`~app.sim.stages.tracked.TrackedDots`): the image the tracker worked on, its windows."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.sim.stages.tracked import TrackedDots
+
+__all__ = ["tracked_image"]
+
+
+def tracked_image(loop) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """What a loop that tracks its features in the image saw at its last sample: the image
+    (BGR), the search windows (N,4) and the dots found (N,2); None for a loop that does not
+    track, or before its first sample."""
+    stage = getattr(loop, "extract", None)
+    if not isinstance(stage, TrackedDots) or stage.image is None or stage.result is None:
+        return None
+    grey = stage.image
+    return np.repeat(grey[:, :, None], 3, axis=2), stage.result.windows, stage.result.centres
