@@ -1,5 +1,6 @@
-"""The ``vservo`` command: ``serve | lessons | run | check | bench``; ``run`` also writes a
-video (``--video``) and a PNG of the plots (``--plots``) for slides.
+"""The ``vservo`` command: ``serve | lessons | run | check | bench | track``; ``run`` also writes
+a video (``--video``) and a PNG of the plots (``--plots``) for slides; ``track`` runs the
+trackers of Section VI on the student's own images (:mod:`app.cli_track`).
 
 Bad input (an unknown lesson or parameter, a value out of range, an unwritable output) is one
 clear line on stderr and exit status 2, never a traceback.
@@ -16,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from app import __version__
+from app import __version__, cli_track
 
 MAX_FRAMES = 3000  # app.course.video.MAX_FRAMES (the CLI imports the course lazily)
 EXIT_FAILED = 1  # a check failed
@@ -46,6 +47,14 @@ def _parser() -> argparse.ArgumentParser:
         default=[],
         metavar="KEY=VALUE",
         help="with --lesson: a value every new tab opens that lesson with (repeatable)",
+    )
+    serve.add_argument(
+        "--video",
+        metavar="PATH",
+        help="lessons 6a-6d may track this instead of the rendered scene (their parameter "
+        "images = 'your video'): a video file, an image folder, a printf pattern such as "
+        "seq/img.%%04d.png, or a camera number such as 0; checked before the server starts. "
+        "With --lesson of one of them, new tabs open it on the video",
     )
     serve.add_argument("--no-browser", action="store_true", help="do not open a browser")
 
@@ -88,7 +97,9 @@ def _parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="run the lessons' checks (all, or the given ids)")
     check.add_argument("lessons", nargs="*", metavar="ID")
 
-    bench = sub.add_parser("bench", help="time the servo loop's iterations")
+    bench = sub.add_parser(
+        "bench", help="time the servo loop's iterations and the trackers' updates (VI)"
+    )
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions (noisier)")
     bench.add_argument(
@@ -101,6 +112,7 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="instead: simulated seconds per wall second of the lesson runner at x1 and x4",
     )
+    cli_track.add_parser(sub)
     return parser
 
 
@@ -118,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
             return _check(args.lessons)
         if command == "bench":
             return _bench(args)
+        if command == "track":
+            return cli_track.run(args)
     except UsageError as err:
         print(f"vservo: {err}", file=sys.stderr)
         return EXIT_USAGE
@@ -141,13 +155,15 @@ def _serve(args) -> int:
     lesson_id = getattr(args, "lesson", None)
     if not 0 <= port <= 65535:
         raise UsageError(f"--port {port}: expected 0 to 65535 (0 = any free port)")
-    values = None
+    values, lesson = None, None
     if lesson_id:
         lesson = _lesson(lesson_id)  # an unknown id is a usage error, before anything starts
         if getattr(args, "settings", None):
             values = _parse_settings(lesson, args.settings)
     elif getattr(args, "settings", None):
         raise UsageError("--set needs --lesson: the values are a lesson's parameters")
+    settings = getattr(args, "settings", None) or []
+    values = _serve_video(getattr(args, "video", None), lesson, values, settings)
     from app.ui.server import Course
 
     stop = threading.Event()
@@ -165,6 +181,31 @@ def _serve(args) -> int:
     course.stop()
     print("vservo: stopped", flush=True)
     return 0
+
+
+def _serve_video(video: str | None, lesson, values: dict | None, settings: list[str]):
+    """``serve --video``: the path opened (and closed) now, so a bad one is one line and exit
+    2 before the server starts, then set for every loop with ``images = video``
+    (:mod:`app.course.frame_feed`); with ``--lesson`` of a lesson that has ``images`` and no
+    ``--set images=...``, the tab's preset (``values``, returned) takes the video."""
+    from app.course.frame_feed import Images, set_video
+
+    has_images = lesson is not None and any(p.name == "images" for p in lesson.params)
+    if video is None:
+        set_video(None)
+        if values and has_images and values.get("images") == Images.VIDEO:
+            raise UsageError("--set images=video needs --video PATH (the images to track)")
+        return values
+    try:
+        described = set_video(video)
+    except ValueError as err:
+        message = str(err).removeprefix("frames: ")
+        raise UsageError(f"--video {video}: {message}") from None
+    chosen = any(item.partition("=")[0].strip() == "images" for item in settings)
+    if has_images and not chosen:
+        values = lesson.resolve({**(values or {}), "images": Images.VIDEO})
+    print(f"vservo: --video: {described} (lessons 6a-6d: images = your video)", flush=True)
+    return values
 
 
 def _lesson(lesson_id: str):
@@ -457,9 +498,13 @@ def _bench(args) -> int:
         return _bench_course(args, info)
     if args.runner:
         return _bench_runner(args, info)
+    from benchmarks import edge_window, ssd_window
+
     results = run_all(quick=args.quick)
+    edges = edge_window.run(quick=args.quick)  # VI-A: one edge window
+    ssd = ssd_window.run(quick=args.quick)  # VI-B: one SSD update, beside OpenCV's LK
     if args.json:
-        print(json.dumps({**results, "machine": info}))
+        print(json.dumps({**results, **edges, **ssd, "machine": info}))
         return 0
     print("vservo bench: median per-iteration cost [us]")
     print("  " + ", ".join(f"{k} {v}" for k, v in info.items()))
@@ -469,6 +514,8 @@ def _bench(args) -> int:
         "  reference (same kind of machine): ViSP C++ 4 pts ~7-9 us, 100 pts ~90 us; "
         "Corke's MVT 4 pts ~250 us"
     )
+    edge_window.print_table(edges)
+    ssd_window.print_table(ssd)
     return 0
 
 

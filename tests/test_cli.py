@@ -228,3 +228,86 @@ def test_bench_runner_prints_the_achieved_speeds(monkeypatch, capsys) -> None:
     out = json.loads(capsys.readouterr().out)
     assert out["5d_panda_x4"]["achieved"] == 3.9 and "machine" in out
     assert asked == {"window_s": 2.0, "best_of": 1}
+
+
+# --- serve --video (app/course/frame_feed.py): checked before anything starts -------------
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda d: "/nonexistent", "--video /nonexistent: no such file or directory /nonexistent"),
+        (lambda d: str(d), "no image files in the directory"),
+        (lambda d: str(d / "img.%04d.png"), "no files match the pattern"),
+        (lambda d: "/dev/video9", "camera /dev/video9 does not open"),
+    ],
+)
+def test_serve_video_bad_input_is_one_line_and_exit_2(make, message, tmp_path, capsys) -> None:
+    from app.course.frame_feed import video_spec
+
+    assert main(["serve", "--no-browser", "--video", make(tmp_path)]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and captured.err.startswith("vservo: --video ")
+    assert message in captured.err and "Traceback" not in captured.err
+    assert "the course is at" not in captured.out  # no server was started
+    assert video_spec() is None
+
+
+def _fake_server(monkeypatch) -> dict:
+    """`_serve` up to the server: Course records what it was given and the video in force,
+    then stands for Ctrl-C (no server, no signal handlers changed)."""
+    import signal
+
+    from app.course import frame_feed
+    from app.ui import server
+
+    seen: dict = {}
+
+    class Course:
+        def __init__(self, host, port, lesson_id, values=None):
+            seen.update(lesson_id=lesson_id, values=values, video=frame_feed.video_spec())
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(server, "Course", Course)
+    monkeypatch.setattr(signal, "signal", lambda *a: None)
+    monkeypatch.setattr(frame_feed, "_spec", None)  # whatever a test sets is undone
+    return seen
+
+
+def test_serve_video_is_set_before_the_server_starts(monkeypatch, tmp_path, capsys) -> None:
+    import cv2
+
+    seen = _fake_server(monkeypatch)
+    for k in range(3):
+        cv2.imwrite(str(tmp_path / f"f{k}.png"), np.full((24, 32), 50 * k, np.uint8))
+    assert main(["serve", "--no-browser", "--video", str(tmp_path)]) == 130
+    assert seen == {"lesson_id": None, "values": None, "video": str(tmp_path)}
+    out = capsys.readouterr().out
+    assert out.startswith(f"vservo: --video: 3 images from the directory {tmp_path}")
+
+
+def _lesson_with_images():
+    from app.course.lesson import all_lessons
+
+    for lesson in all_lessons().values():
+        if any(p.name == "images" for p in lesson.params):
+            return lesson
+    pytest.skip("no lesson has the images parameter yet")
+
+
+def test_serve_video_with_a_tracking_lesson_opens_it_on_the_video(monkeypatch, tmp_path) -> None:
+    import cv2
+
+    lesson = _lesson_with_images()
+    seen = _fake_server(monkeypatch)
+    cv2.imwrite(str(tmp_path / "f.png"), np.zeros((240, 320), np.uint8))
+    args = ["serve", "--no-browser", "--lesson", lesson.id, "--video", str(tmp_path)]
+    assert main(args) == 130
+    assert seen["values"]["images"] == "video"
+    assert main([*args, "--set", "images=rendered"]) == 130  # said otherwise: as said
+    assert seen["values"]["images"] == "rendered"
+
+
+def test_serve_set_images_video_needs_a_video(capsys) -> None:
+    lesson = _lesson_with_images()
+    assert main(["serve", "--no-browser", "--lesson", lesson.id, "--set", "images=video"]) == 2
+    err = capsys.readouterr().err
+    assert err == "vservo: --set images=video needs --video PATH (the images to track)\n"

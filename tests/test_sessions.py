@@ -275,6 +275,34 @@ def test_a_teachers_preset_opens_every_new_tab_with_its_values() -> None:
         course.stop()
 
 
+def test_a_preset_that_no_longer_builds_opens_the_lesson_at_its_defaults() -> None:
+    """A teacher's preset whose start cannot be built any more (``--set images=video`` and
+    the video file deleted since): the tab still gets the lesson, at its defaults."""
+    import dataclasses
+
+    from app.course.lesson import ParamError
+
+    def refuse_the_preset(params):
+        if params["gain"] == 2.0:
+            raise ParamError("images: the video file is gone")
+        return LESSON.build(params)
+
+    lesson = dataclasses.replace(LESSON, build=refuse_the_preset)
+    course = Course(port=0, lessons={lesson.id: lesson}, lesson_id=lesson.id,
+                    values={"gain": 2.0})  # fmt: skip
+    tab = None
+    try:
+        tab = FakeTab(course.port)
+        wait_for(lambda: course.sessions, what="a session")
+        (session,) = course.sessions.values()
+        wait_for(lambda: session.views_shown > 0, what="the first view")
+        assert session.runner.params["gain"] == 0.5
+    finally:
+        if tab is not None:
+            tab.close()
+        course.stop()
+
+
 def test_the_checks_tab_runs_the_lessons_checks_with_their_figures(course) -> None:
     tab = FakeTab(course.port)
     try:

@@ -17,7 +17,7 @@ import threading
 import time
 from typing import Any
 
-from app.course.lesson import Lesson
+from app.course.lesson import Lesson, ParamError
 from app.course.runner import SPEEDS, LessonRunner, Snapshot
 from app.ui.arm3d import panda_visual
 from app.ui.checks_panel import ChecksPanel
@@ -98,7 +98,10 @@ class Session:
                 return
             self._drop_lesson()
             lesson = self.lessons[lesson_id]
-            runner = LessonRunner(lesson, self.presets.get(lesson_id))
+            try:
+                runner = LessonRunner(lesson, self.presets.get(lesson_id))
+            except ParamError:  # a preset that no longer builds (a video file gone since)
+                runner = LessonRunner(lesson, None)
             self.views_shown = 0
             self._build_panel(lesson, runner)
             eye, target = lesson.viewpoint or (VIEWPOINT["position"], VIEWPOINT["look_at"])
