@@ -28,12 +28,15 @@ from app.ui.text import escape
 
 LESSONS = all_lessons()
 CAMERA = (480, 640, 3)  # a camera image's array shape
+ROMAN = ("I", "II", "III", "IV", "V", "VI", "VII", "VIII")
 
 
 def test_the_map_lists_every_lesson_under_its_part_in_catalogue_order() -> None:
     md = course_map_markdown(LESSONS, "5d-resolved-rate", {})
     headers = re.findall(r"^\*\*([IVX]+)\. (.+)\*\*$", md, flags=re.M)
-    assert [numeral for numeral, _ in headers] == ["II", "III", "IV", "V"]
+    assert [numeral for numeral, _ in headers] == sorted(
+        {lesson.section.split("-")[0] for lesson in LESSONS.values()}, key=ROMAN.index
+    )
     assert all(name == escape(PARTS[numeral]) for numeral, name in headers)
     under: dict[str, str] = {}  # the lesson line -> the part it is listed under
     part = None

@@ -8,12 +8,14 @@ import pytest
 from app.course.lesson import all_lessons
 from tests.walk_steps import assert_walks
 
-LESSONS = [lesson for lesson in all_lessons().values() if lesson.section.startswith("V")]
+LESSONS = [lesson for lesson in all_lessons().values() if lesson.section.split("-")[0] == "V"]
 
 
 def test_the_two_files_walk_every_lesson() -> None:
-    """The other file walks the sections that start with I (II, III, IV): no lesson is left."""
-    assert LESSONS and all(lesson.section[0] in "IV" for lesson in all_lessons().values())
+    """test_walk_steps_s2_s4.py walks II-IV and test_walk_steps_s6.py VI and VII: no lesson is
+    left."""
+    sections = {lesson.section.split("-")[0] for lesson in all_lessons().values()}
+    assert LESSONS and sections <= {"II", "III", "IV", "V", "VI", "VII"}
 
 
 @pytest.mark.parametrize("lesson", LESSONS, ids=lambda lesson: lesson.id)

@@ -98,3 +98,9 @@ FREE_MOTION: Color = (40, 170, 230)  # a motion the task leaves free (slide, tur
 CONSTRAINED_PUSH: Color = (150, 70, 200)  # a push across a constraint: violet
 SECOND_TOOL_POINT: Color = (200, 90, 40)  # the second tool point's series (plots)
 ROD_ANGLE: Color = (220, 60, 60)  # the angle between a rod and its line (plots)
+# lesson 6d: four ways to track a circular opening (VI-D)
+TRACKER_MOMENTS: Color = (255, 140, 40)  # 1. threshold + moments: orange
+TRACKER_SSD_NORMALISED: Color = (40, 170, 255)  # 2. SSD with brightness and contrast: blue
+TRACKER_SSD_FIRST: Color = (200, 60, 200)  # 3. SSD on the first image: magenta
+TRACKER_EDGES: Color = (60, 200, 60)  # 4. edges + ellipse fit: green
+TRUTH: Color = (255, 255, 255)  # the true centre: white
