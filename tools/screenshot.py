@@ -3,8 +3,8 @@
 Starts the course in-process at a 1400 x 900 window (the size the layout is made for), plays
 the lesson for a few seconds of simulated time at x1 (a lesson that runs in time), pauses with
 the dots half-way to their rings, opens a tab if asked and saves the page. Run it with
-``.venv/bin/python -m tools.screenshot [OUT.png] [--lesson ID] [--tab NAME] [--play SECONDS]``;
-it needs /usr/bin/chromium.
+``.venv/bin/python -m tools.screenshot [OUT.png] [--lesson ID] [--set KEY=VALUE ...] [--tab NAME]
+[--play SECONDS]`` (``--set`` as ``vservo serve --lesson ID --set``); it needs /usr/bin/chromium.
 """
 
 from __future__ import annotations
@@ -28,8 +28,9 @@ def main(
     lesson_id: str = "5d-resolved-rate",
     tab: str | None = None,
     play_s: float = PLAY_SECONDS,
+    values: dict | None = None,
 ) -> Path:
-    course = Course(port=0, lesson_id=lesson_id)
+    course = Course(port=0, lesson_id=lesson_id, values=values)
     try:
         with sync_playwright() as p:
             context = launch(p, tempfile.mkdtemp(), viewport=WINDOW)
@@ -65,5 +66,12 @@ if __name__ == "__main__":
     parser.add_argument("--lesson", default="5d-resolved-rate", help="the lesson id")
     parser.add_argument("--tab", help="a tab of the main panel to open (Parameters, Course, ...)")
     parser.add_argument("--play", type=float, default=PLAY_SECONDS, help="simulated seconds")
+    parser.add_argument("--set", dest="settings", action="append", default=[],
+                        metavar="KEY=VALUE", help="a parameter the tab opens with")  # fmt: skip
     args = parser.parse_args()
-    print(main(args.out, args.lesson, args.tab, args.play))
+    values = None
+    if args.settings:
+        from app.cli import _lesson, _parse_settings
+
+        values = _parse_settings(_lesson(args.lesson), args.settings)
+    print(main(args.out, args.lesson, args.tab, args.play, values))

@@ -20,7 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-__all__ = ["CODECS", "VideoError", "VideoFile", "mp4_codec"]
+__all__ = ["CODECS", "VideoError", "VideoFile", "mp4_codec", "quiet_stderr"]
 
 CODECS = ("avc1", "mp4v")  # tried in this order
 _PROBE_SIZE = (64, 48)  # [px] (w, h) of the frames the probe writes
@@ -32,9 +32,10 @@ class VideoError(OSError):
 
 
 @contextlib.contextmanager
-def _quiet_stderr():
-    """FFmpeg prints why an encoder failed straight to file descriptor 2: hidden while a
-    codec is probed (a failed probe is expected, not news)."""
+def quiet_stderr():
+    """FFmpeg and OpenCV print their complaints straight to file descriptor 2: hidden while
+    a codec is probed or a video or camera opened (a failed probe is expected, not news; an
+    opening that fails says why in its own error). One at a time: fd 2 is the process's."""
     with _quiet_lock:
         try:
             sys.stderr.flush()
@@ -72,7 +73,7 @@ def _encodes(codec: str, folder: str) -> bool:
 def mp4_codec() -> str:
     """The FourCC this process writes .mp4 files with (the first of :data:`CODECS` that
     works); :class:`VideoError` if none does."""
-    with tempfile.TemporaryDirectory(prefix="vservo-codec-") as folder, _quiet_stderr():
+    with tempfile.TemporaryDirectory(prefix="vservo-codec-") as folder, quiet_stderr():
         for codec in CODECS:
             if _encodes(codec, folder):
                 return codec

@@ -156,14 +156,19 @@ def find_blob(window: np.ndarray, settings: DotSettings = DotSettings()) -> Blob
 class DotsResult:
     """One update of a :class:`DotTracker`: centres (N,2) [px] (NaN where lost), areas (N,)
     [px^2] (NaN where lost), the lost dots' indices, the search windows used (N,4) as
-    (x, y, w, h), and ``reason`` (empty when all were found)."""
+    (x, y, w, h), ``reasons`` (each lost dot's sentence, by index) and ``reason`` (them all,
+    joined; empty when all were found)."""
 
     centres: np.ndarray
     areas: np.ndarray
     lost: tuple[int, ...]
     windows: np.ndarray
-    reason: str = ""
+    reasons: dict[int, str] = field(default_factory=dict)
     ellipses: list[Ellipse | None] = field(default_factory=list)
+
+    @property
+    def reason(self) -> str:
+        return "; ".join(self.reasons[i] for i in self.lost)
 
     @property
     def ok(self) -> bool:
@@ -204,29 +209,25 @@ class DotTracker:
         areas = np.full(n, np.nan)
         windows = np.zeros((n, 4), int)
         ellipses: list[Ellipse | None] = [None] * n
-        lost, reasons = [], []
+        reasons: dict[int, str] = {}
         side = self.settings.window_px
         H, W = img.shape
         for i, p in enumerate(where):
             if not np.all(np.isfinite(p)):
-                lost.append(i)
-                reasons.append(f"dot {i} has no prediction")
+                reasons[i] = f"dot {i} has no prediction"
                 continue
             x0 = int(round(p[0] - (side - 1) / 2.0))
             y0 = int(round(p[1] - (side - 1) / 2.0))
             windows[i] = (x0, y0, side, side)
             if x0 < 0 or y0 < 0 or x0 + side > W or y0 + side > H:
-                lost.append(i)
-                reasons.append(f"dot {i}'s window left the image at ({p[0]:.0f}, {p[1]:.0f})")
+                reasons[i] = f"dot {i}'s window left the image at ({p[0]:.0f}, {p[1]:.0f})"
                 continue
             found = find_blob(img[y0 : y0 + side, x0 : x0 + side], self.settings)
             if isinstance(found, str):
-                lost.append(i)
-                reasons.append(f"dot {i}: {found}")
+                reasons[i] = f"dot {i}: {found}"
                 continue
             if found.touches_border:
-                lost.append(i)
-                reasons.append(
+                reasons[i] = (
                     f"dot {i} touches the edge of its {side} px window (it moved further "
                     "than the window allows, or something covers it)"
                 )
@@ -239,7 +240,7 @@ class DotTracker:
                 ellipses[i] = Ellipse(e.centre + offset, e.a, e.b, e.angle)
         found_ok = np.all(np.isfinite(centres), axis=1)
         self.centres = np.where(found_ok[:, None], centres, self.centres)
-        return DotsResult(centres, areas, tuple(lost), windows, "; ".join(reasons), ellipses)
+        return DotsResult(centres, areas, tuple(sorted(reasons)), windows, reasons, ellipses)
 
 
 def fit_ellipse(points: np.ndarray) -> Ellipse | None:

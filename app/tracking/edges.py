@@ -258,17 +258,16 @@ class EdgeWindow:
         (``ok=False``) when the centre curve has no maximum inside the search range (its best
         sample is at the range's end and the curve still rises beyond it): the edge lies beyond
         the range, and the parabola would put it at the range's end."""
-        middle = curves[1]
-        k = int(np.argmax(middle[1:-1])) + 1  # the best offset inside the range
-        rising = (k == 1 and middle[0] > middle[1]) or (
-            k == len(middle) - 2 and middle[-1] > middle[-2]
-        )
-        if rising:
+        rows = curves.tolist()  # plain Python on ~20 samples: faster than numpy's calls
+        middle = rows[1]
+        inner = middle[1:-1]
+        k = inner.index(max(inner)) + 1  # the best offset inside the range
+        if (k == 1 and middle[0] > middle[1]) or (k == len(middle) - 2 and middle[-1] > middle[-2]):
             nan = math.nan
             return WindowFit(False, f"the edge is beyond the +/-{self.range_px} px search range",
                              np.full(2, nan), nan, nan, nan, nan, (nan,) * 3, (nan,) * 3,
                              centre, theta_rad, pixels, curves)  # fmt: skip
-        (pm, mm), (p0, m0), (pp, mp) = _peaks(curves.tolist(), self.range_px + 1)
+        (pm, mm), (p0, m0), (pp, mp) = _peaks(rows, self.range_px + 1)
         # x = phi / alpha: the parabola's vertex (beyond +/-1/2: past a bracket's midpoint),
         # at most a bracket; with no maximum between them, the bracket that is higher
         den = mm - 2.0 * m0 + mp

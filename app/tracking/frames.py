@@ -32,17 +32,16 @@ between threads (one lock each).
 
 from __future__ import annotations
 
-import contextlib
 import glob as globlib
-import os
 import re
-import sys
 import threading
 import time
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from app.imaging.video_file import quiet_stderr
 
 __all__ = [
     "IMAGE_SUFFIXES",
@@ -235,26 +234,6 @@ class ImageFrames(FrameSource):
         return f"{what}{ends}, {self._size_text()}{note}"
 
 
-@contextlib.contextmanager
-def _quiet_stderr():
-    """FFmpeg and OpenCV print their complaints straight to file descriptor 2: hidden while a
-    video or camera is opened (the ValueError says what went wrong)."""
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):  # no real stderr (captured): nothing to hide
-        yield
-        return
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 2)
-        yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-        os.close(devnull)
-
-
 class VideoFrames(FrameSource):
     """Frames from a video file, read in order by OpenCV's FFmpeg reader.
 
@@ -301,7 +280,7 @@ class VideoFrames(FrameSource):
     def _open(self):
         if not self.path.is_file():
             raise ValueError(f"frames: no such file {self.path}")
-        with _quiet_stderr():
+        with quiet_stderr():
             capture = cv2.VideoCapture(str(self.path), cv2.CAP_FFMPEG)
         if not capture.isOpened():
             raise ValueError(f"frames: OpenCV cannot read {self.path} as a video")
@@ -374,7 +353,7 @@ class CameraFrames(FrameSource):
         super().__init__()
         self.device = device
         self.count = None
-        with _quiet_stderr():
+        with quiet_stderr():
             self._capture = cv2.VideoCapture(device)
         if not self._capture.isOpened():
             self._capture.release()

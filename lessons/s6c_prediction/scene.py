@@ -216,7 +216,7 @@ class Tracking:
         for i, obs in enumerate(self.observers):
             z, why = measured[i], ""
             if i in result.lost:
-                z, why = None, _reason_of(result.reason, i)
+                z, why = None, result.reasons.get(i, "not found")
             elif result.areas[i] < MIN_AREA_RATIO * self.nominal_area:
                 z = None
                 why = (f"partly covered: area {result.areas[i]:.0f} of "
@@ -237,14 +237,6 @@ class Tracking:
             tuple(events), tuple(reasons), result.windows.copy(),
         )  # fmt: skip
         return self.last
-
-
-def _reason_of(reasons: str, i: int) -> str:
-    """Dot i's part of the tracker's joined reason."""
-    for part in reasons.split("; "):
-        if part.startswith(f"dot {i}"):
-            return part
-    return reasons or "not found"
 
 
 def run(params, frames: int) -> list[Frame]:

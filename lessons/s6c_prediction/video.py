@@ -162,7 +162,7 @@ class VideoTracking:
         for i, obs in enumerate(self.observers):
             z, why = measured[i], ""
             if i in result.lost:
-                z, why = None, _reason_of(result.reason, i)
+                z, why = None, result.reasons.get(i, "not found")
             o = obs.update(z, why)
             if o.event:
                 events.append(o.event)
@@ -180,14 +180,6 @@ class VideoTracking:
             tuple(events), tuple(reasons), result.windows.copy(),
         )  # fmt: skip
         return self.last
-
-
-def _reason_of(reasons: str, i: int) -> str:
-    """Dot i's part of the tracker's joined reason."""
-    for part in reasons.split("; "):
-        if part.startswith(f"dot {i}"):
-            return part
-    return reasons or "not found"
 
 
 def innovation_px(f: Frame) -> np.ndarray:

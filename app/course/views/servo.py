@@ -187,10 +187,11 @@ class ServoView:
             T_cam_target, features = obs.T_cam_target, obs.projection.px
         trails = rec.latest("features_px").reshape(-1, n, 2)  # the whole run's paths
         message = loop.stop_reason if failed else ""
-        overlay = Overlay(features, desired, trails, message)
-        layer = self.renderer.target_layer(T_cam_target)
         tracked = tracked_image(loop)
-        if tracked is not None:  # what the tracker saw at the last sample, and its windows
+        if tracked is None:
+            overlay = Overlay(features, desired, trails, message)
+            layer = self.renderer.target_layer(T_cam_target)
+        else:  # what the tracker saw at the last sample, and its windows
             image, windows, found = tracked
             layer = TargetLayer(T_cam_target, image)
             overlay = Overlay(found, desired, trails, message, windows)

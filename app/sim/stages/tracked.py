@@ -42,7 +42,8 @@ class TrackedDots:
 
     ``picture(seen) -> BGR image | None`` renders what the true camera sees. ``settings``
     (the tracker's) and ``conditions`` may be replaced between two ticks. After each sample,
-    ``image`` is the grey image the tracker worked on and ``result`` what it found.
+    ``image`` is the grey image the tracker worked on, ``result`` what it found, ``features``
+    what the law was given (found, or predicted for the dots in ``coasting``).
     """
 
     def __init__(
@@ -62,6 +63,7 @@ class TrackedDots:
         self.observers: list[Observer] | None = None
         self.coasting: tuple[int, ...] = ()  # the dots predicted, not measured, this sample
         self.coasted = 0  # dot-samples predicted instead of measured, over the run
+        self.features: np.ndarray | None = None  # (N,2) what this sample gave the law [px]
 
     def extract(
         self, seen: Seen, rng: np.random.Generator, settings: LoopSettings
@@ -85,6 +87,7 @@ class TrackedDots:
             if not result.ok:
                 raise ServoFault(f"the tracker lost a dot in the image: {result.reason}")
             centres = result.centres
+        self.features = centres
         out, start = {}, 0
         for name, proj in seen.projections.items():
             n = len(proj.px)
@@ -104,11 +107,10 @@ class TrackedDots:
             o.max_coast = self.coast_samples
         predicted = np.array([o.predict() for o in self.observers])
         self.result = result = self.tracker.update(image, predicted)
-        reasons = _reasons_by_dot(result)
         centres, coasting = result.centres.copy(), []
         for i, o in enumerate(self.observers):
             found = i not in result.lost
-            seen = o.update(result.centres[i] if found else None, reasons.get(i, ""))
+            seen = o.update(result.centres[i] if found else None, result.reasons.get(i, ""))
             if not seen.ok:
                 raise ServoFault(f"the tracker lost a dot in the image: {seen.reason}")
             if seen.state == TrackState.COASTING:
@@ -117,13 +119,3 @@ class TrackedDots:
         self.coasting = tuple(coasting)
         self.coasted += len(coasting)
         return centres
-
-
-def _reasons_by_dot(result: DotsResult) -> dict[int, str]:
-    """The tracker's reason for each lost dot (its sentences start "dot i")."""
-    out = {}
-    for sentence in result.reason.split("; ") if result.reason else ():
-        for i in result.lost:
-            if sentence.startswith(f"dot {i}"):
-                out.setdefault(i, sentence)
-    return out
