@@ -94,5 +94,7 @@ def walk(lesson_id: str, out: Path) -> list[str]:
 
 
 if __name__ == "__main__":  # guarded: a lesson's sweep starts worker processes
+    if any(arg in ("-h", "--help") for arg in sys.argv[1:]):
+        sys.exit(__doc__)
     lesson = sys.argv[1] if len(sys.argv) > 1 else "5d-resolved-rate"
     walk(lesson, Path(sys.argv[2] if len(sys.argv) > 2 else f"walkthrough/{lesson}"))

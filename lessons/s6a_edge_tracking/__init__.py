@@ -16,6 +16,7 @@ equations, steps), :mod:`.loop`, :mod:`.view`, :mod:`.checks`; the tracker is
 from __future__ import annotations
 
 from app.course.lesson import Lesson
+from app.course.views.screen import SCREEN_VIEWPOINT
 from lessons.s6a_edge_tracking.checks import CHECKS
 from lessons.s6a_edge_tracking.content import EQUATIONS, ID, PARAMS, STEPS
 from lessons.s6a_edge_tracking.loop import build, configure
@@ -33,4 +34,5 @@ LESSON = Lesson(
     build=build,
     configure=configure,
     checks=CHECKS,
+    viewpoint=SCREEN_VIEWPOINT,  # in front of the camera image
 )

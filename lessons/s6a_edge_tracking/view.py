@@ -11,6 +11,7 @@ import numpy as np
 from app.course.scene_loop import SceneLoop
 from app.course.view import ImagePanel, Plot, View
 from app.course.views.edge_tracking import camera_image, curves_plot, window_panel
+from app.course.views.screen import screen
 from app.imaging import palette
 from app.tracking.edges import SiteResult
 from lessons.s6a_edge_tracking.scene import errors, middle, segment_ends, segment_px
@@ -149,6 +150,8 @@ def draw(loop: SceneLoop) -> View:
                       f"{result.sites}/{len(result.windows)} sites")  # fmt: skip
         else:
             readout.append(f"**Lost**: {result.reason}.")
-            metric = "lost: " + result.reason
+            metric = "the edge is lost"  # the reason: in the readout, and in the stop reason
         readout.append("\n\n" + _window_readout(site, settings))
-    return View(images=images, plots=plots, readout="".join(readout), metric=metric)
+    planes = [screen(images[0].image_rgb)] if images else []
+    return View(planes=planes, images=images, plots=plots, readout="".join(readout),
+                metric=metric)  # fmt: skip
