@@ -66,8 +66,9 @@ __all__ = [
 
 DEFAULT_MAX_SIDE_PX = 960  # [px] a feed's frames are shrunk to at most this width or height
 NO_VIDEO = (
-    "images=video: this server has no video; start it with `vservo serve --video PATH` "
-    "(a video file, an image folder or pattern, or a camera number such as 0)"
+    "images=video: this server has no video; start the browser course with `vservo serve "
+    "--video PATH` (a video file, an image folder or pattern, or a camera number such as 0); "
+    "headless runs and checks use the rendered scene"
 )
 
 _spec: str | None = None

@@ -9,12 +9,14 @@ next, so the UI updates it in place; a name that disappears is removed. Poses ar
 
 from __future__ import annotations
 
+import html
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 __all__ = [
+    "inert",
     "ArrowSet",
     "CameraView",
     "Frame",
@@ -168,3 +170,14 @@ def markdown_matrix(M: np.ndarray, digits: int = 3, columns: tuple[str, ...] = (
     header = "| " + " | ".join(names) + " |\n|" + "---|" * M.shape[1]
     rows = ["| " + " | ".join(f"{x:+.{digits}f}" for x in row) + " |" for row in M]
     return "\n".join([header, *rows])
+
+
+def inert(text: str) -> str:
+    """``text`` made inert in viser's markdown (which renders raw HTML): markdown specials
+    backslashed, then HTML escaped (in this order, so the entities stay intact). For anything
+    in a readout that the lesson did not write itself: a file path given on the command line,
+    a device's name."""
+    out = str(text)
+    for ch in "\\`*_{}[]()#+-!|~":  # (">" and "<" become entities below)
+        out = out.replace(ch, "\\" + ch)
+    return html.escape(out, quote=True)

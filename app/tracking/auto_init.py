@@ -255,7 +255,8 @@ def ssd_window(
 
     The score is Shi and Tomasi's (:func:`min_eigenvalue_map`: texture in both directions, so
     that eq (64)'s normal matrix is well conditioned) times the centre weight; windows closer
-    than ``margin_px`` (default ``side // 2``) to the border are not considered (room to move).
+    than ``margin_px`` to the border are not considered (room to move: by default a sixth of
+    the image's smaller side, at least half a window).
     ``ValueError`` (one line) if no window has a smallest eigenvalue of at least ``min_eig``
     (grey levels / px)^2 (10: an RMS gradient of about 3 grey levels per px across the
     weakest direction, well above the noise of a camera).
@@ -263,7 +264,7 @@ def ssd_window(
     img = _grey(image)
     h, w = img.shape
     side = int(side)
-    margin = side // 2 if margin_px is None else int(margin_px)
+    margin = max(side // 2, min(h, w) // 6) if margin_px is None else int(margin_px)
     eig = min_eigenvalue_map(img, side)
     ys, xs = np.mgrid[0 : eig.shape[0], 0 : eig.shape[1]]
     allowed = (xs >= margin) & (ys >= margin)

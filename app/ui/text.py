@@ -8,25 +8,19 @@ that wrap onto several lines in a narrow panel (MathML itself never breaks a lin
 
 from __future__ import annotations
 
-import html
 import re
 
 import latex2mathml.converter
 
 from app.course.lesson import Equation
+from app.course.view import inert
 
 __all__ = ["equation_markdown", "equation_parts", "escape", "latex_to_mathml"]
 
 
 def escape(text: str) -> str:
-    """``text`` made inert in markdown-with-HTML: markdown specials backslashed, HTML escaped.
-
-    In this order, so that the entities HTML escaping makes (``&#x27;``) stay intact.
-    """
-    out = str(text)
-    for ch in "\\`*_{}[]()#+-!|~":  # (">" and "<" become entities below)
-        out = out.replace(ch, "\\" + ch)
-    return html.escape(out, quote=True)
+    """``text`` made inert in markdown-with-HTML (:func:`app.course.view.inert`)."""
+    return inert(text)
 
 
 # latex2mathml writes a matrix's brackets as plain operators beside the table, which Chromium

@@ -12,7 +12,7 @@ import numpy as np
 
 from app.course.feed_loop import NO_TRUTH, display_scale, ignored_note, position
 from app.course.scene_loop import SceneLoop
-from app.course.view import ImagePanel, Plot, View
+from app.course.view import ImagePanel, Plot, View, inert
 from app.course.views.screen import screen
 from app.course.views.ssd_tracking import camera_image, window_strip
 from app.imaging import palette
@@ -69,7 +69,7 @@ def _video_readout(loop: SceneLoop) -> str:
     f = tracking.last
     r = f.result
     n = int(p["window"])
-    lines = [f"Your video ({feed.describe()}), {position(feed, f.k)}: {NO_TRUTH}, so no "
+    lines = [f"Your video ({inert(feed.describe())}), {position(feed, f.k)}: {NO_TRUTH}, so no "
              "error against it is measured or plotted (the rendered scene has one)."]  # fmt: skip
     if r is None:
         c = tracking.tracker.centre
