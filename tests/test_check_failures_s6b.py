@@ -1,7 +1,8 @@
 """The checks of lesson 6b can fail: each is fed a plausible bug in what it relies on (nearest-
 pixel sampling, a score without its f, an interpolation the wrong way, a light that is not
-applied, ZNCC without its division, a pyramid whose coordinates are not scaled back) and must
-fail, naming the sub-claim that breaks (the fixture ``check_fails`` of tests/conftest.py)."""
+applied, ZNCC without its division, a pyramid whose coordinates are not scaled back, robust
+weights that weigh every pixel alike, a cover that is not drawn) and must fail, naming the
+sub-claim that breaks (the fixture ``check_fails`` of tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -85,3 +86,39 @@ def test_pyramid_fails_without_the_one_solve_limit(monkeypatch, check_fails) -> 
 
     monkeypatch.setattr(continuous.Aligner, "register", iterate_anyway)
     check_fails(LESSON, "pyramid-extends-range", "one-solve-holds-about-a-pixel")
+
+
+def test_robust_fails_when_the_weights_weigh_every_pixel_alike(monkeypatch, check_fails) -> None:
+    """Weights of 1 everywhere: least squares again, the covered pixels counted in."""
+    monkeypatch.setattr(continuous, "robust_weights", lambda u, kind: np.ones(np.shape(u)))
+    check_fails(
+        LESSON,
+        "robust-weights-hold-a-covered-patch",
+        "tukey-within-0.1px",
+        "rejected-as-covered",
+        "tukey-zncc-within-0.1px",
+    )
+
+
+def test_robust_fails_with_an_rms_scale_for_the_median(monkeypatch, check_fails) -> None:
+    """The scale from the residuals' sd (not their median): the occluder's residuals inflate
+    it, and Tukey rejects nothing."""
+    monkeypatch.setattr(
+        continuous,
+        "robust_scale",
+        lambda r, floor=0.0: max(float(np.sqrt(np.mean(np.square(r)))), floor),
+    )
+    check_fails(
+        LESSON, "robust-weights-hold-a-covered-patch", "tukey-within-0.1px", "rejected-as-covered"
+    )
+
+
+def test_robust_fails_when_the_cover_is_not_drawn(monkeypatch, check_fails) -> None:
+    monkeypatch.setattr(scene, "cover", lambda image, rect, value: image)
+    check_fails(
+        LESSON,
+        "robust-weights-hold-a-covered-patch",
+        "ssd-lost",
+        "ssd-biased-without-the-residual-test",
+        "rejected-as-covered",
+    )

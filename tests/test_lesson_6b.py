@@ -16,7 +16,12 @@ import pytest
 
 from app.course import feed_loop, frame_feed
 from app.course.lesson import ParamError, get_lesson
-from app.course.views.ssd_tracking import residual_colours, window_corners, window_strip
+from app.course.views.ssd_tracking import (
+    residual_colours,
+    weight_image,
+    window_corners,
+    window_strip,
+)
 from app.imaging import palette
 from app.imaging.texture_images import Texture
 from lessons.s6b_ssd_tracking import scene
@@ -135,6 +140,56 @@ def test_settings_the_tracker_refuses_change_nothing() -> None:
     assert loop.step()
 
 
+def test_the_cover_is_a_flat_patch_moving_with_the_window() -> None:
+    p = LESSON.resolve({"noise": 0.0, "cover_fraction": 0.25, "cover_grey": 40.0})
+    c, A = scene.warp((3.0, 2.0), 0.5, p["motion"])
+    img = scene.render(5, c, A, p)
+    x0, y0 = int(round(c[0] - 16.0)), int(round(c[1] - 16.0))
+    assert np.all(img[y0 : y0 + 32, x0 : x0 + 8] == 40)  # the left quarter of the window
+    assert not np.any(img[y0 : y0 + 32, x0 + 9 : x0 + 32] == 40)
+    stripe = LESSON.resolve({**p, "cover_at": "stripe"})
+    x, y, w, h = scene.cover_rect(c, stripe)
+    assert np.isclose(x + w / 2.0, c[0]) and (w, h) == (8.0, 32.0)
+    first = scene.render(0, c, A, p)  # never on the template's image
+    assert not np.all(first[y0 : y0 + 32, x0 : x0 + 8] == 40)
+    assert scene.cover_rect(c, LESSON.defaults()) is None
+
+
+def test_robust_weights_are_shown_recorded_and_live() -> None:
+    loop = LESSON.build(LESSON.resolve({"cover_fraction": 0.3}))
+    for _ in range(4):
+        loop.step()
+    assert all(r["lost"] for r in loop.state["history"])  # plain SSD: lost at every frame
+    assert "covers 30 %" in loop.view().readout
+    LESSON.configure(loop, LESSON.resolve({"cover_fraction": 0.3, "robust": "tukey"}))
+    assert loop.state["tracking"].tracker.settings.robust == "tukey"
+    for _ in range(10):
+        loop.step()
+    rows = loop.state["history"][-10:]
+    assert not any(r["lost"] for r in rows) and max(r["error_px"] for r in rows) < 0.05
+    assert all(abs(r["rejected"] - 0.3) < 0.05 for r in rows)
+    view = loop.view()
+    assert "of the window's pixels rejected" in view.readout and "Tukey" in view.readout
+    strip = view.images[1].image_rgb
+    plain = window_strip(np.zeros((32, 32)), np.zeros((32, 32)), np.zeros((32, 32)))
+    assert strip.shape[1] > plain.shape[1]  # a fourth panel: the weights
+    assert "fraction rejected (robust)" in [s[0] for s in view.plots[1].series]
+    assert "rejected" in loop.trace().columns
+    for name in ("robust", "cover_fraction", "cover_at", "cover_grey"):
+        assert LESSON.param(name).live
+    with pytest.raises(ValueError, match="weights the continuous fit"):
+        LESSON.configure(loop, LESSON.resolve({"robust": "tukey", "search": "discrete"}))
+
+
+def test_the_weights_panel() -> None:
+    w = np.ones((31, 31))
+    w[:, :10] = 0.0  # the 2 x 2 masks' cells: one row and column fewer than the pixels
+    grey = weight_image(w, (32, 32))
+    assert grey.shape == (32, 32) and grey[0, 0] == 0.0 and grey[-1, -1] == 255.0
+    strip = window_strip(np.zeros((32, 32)), None, None, show_weights=True)
+    assert strip.shape[1] > window_strip(np.zeros((32, 32)), None, None).shape[1]
+
+
 # --- on the server's video (images = video) -------------------------------------------------
 VIDEO_SHAPE = (120, 160)  # (h, w) [px] of the frames made here
 SHIFT_PX = np.array([0.7, 0.4])  # the texture moves by this much each frame (x, y) [px]
@@ -177,7 +232,8 @@ def test_a_folder_of_frames_is_tracked_without_a_truth(folder) -> None:
     first = loop.view()
     assert first.metric.startswith("template taken") and "no truth" in first.metric
     assert "most trackable 32 x 32 px patch" in first.readout
-    for name in ("`speed`", "`noise`", "`brightness`", "`contrast`", "`light_period_s`"):
+    for name in ("`speed`", "`noise`", "`brightness`", "`contrast`", "`light_period_s`",
+                 "`cover_fraction`"):  # fmt: skip
         assert name in first.readout  # said to be ignored
     for k in range(1, FRAMES):
         assert loop.step(), loop.stop_reason

@@ -524,3 +524,180 @@ def test_the_pyramid_extends_the_motion_one_step_of_64_holds() -> None:
         ranges.append(min(held))
     assert ranges[0] >= 0.9, ranges
     assert ranges[1] >= 2.0 * ranges[0] and ranges[2] >= 4.0 * ranges[0], ranges
+
+
+# --- robust weights: a patch partly covered (issue 13) -------------------------------------------
+
+from app.tracking import continuous  # noqa: E402
+from app.tracking.continuous import (  # noqa: E402
+    Robust,
+    robust_light,
+    robust_scale,
+    robust_weights,
+)
+from app.tracking.sequence import parse_settings, settings_help  # noqa: E402
+
+DARK = 40.0  # [grey] the flat patch (the texture: mean 128, sd 32)
+
+
+def covered(fraction, where="side", value=DARK, velocity=(0.63, -0.41), frames=12, light=(1, 0)):
+    """The translating texture (1 grey of noise, 8 bits) with a flat patch of ``value`` in
+    front of the window from frame 1 on (frame 0 is the template's), covering ``fraction`` of
+    its width, all its height: its left side or a stripe through its middle; light
+    ``I' = a I + b`` from frame 1 on."""
+    a, b = light
+    n = frames
+    seq = translating(TEXTURE, (SIDE, SIDE), RECT, velocity, n, eight_bit=False,
+                      contrast=np.r_[1.0, np.full(n - 1, a)],
+                      brightness=np.r_[0.0, np.full(n - 1, b)])  # fmt: skip
+    rng = np.random.default_rng(7)
+    out = []
+    for k, img in enumerate(seq.frames):
+        if k:
+            cx, cy = seq.centres[k]
+            x0 = cx - 16.0 if where == "side" else cx - 16.0 * fraction
+            img = cover(img, (x0, cy - 16.0, 32.0 * fraction, 32.0), value)
+        out.append(quantise(img + rng.normal(0.0, 1.0, img.shape)))
+    seq.frames = out
+    return seq
+
+
+def test_the_weights_are_psi_over_u_and_the_scale_the_median_absolute_residual() -> None:
+    u = np.array([0.0, 1.0, 1.345, 2.69, -5.0, 4.685, 10.0])
+    assert np.allclose(robust_weights(u, Robust.HUBER), [1, 1, 1, 0.5, 1.345 / 5, 1.345 / 4.685,
+                                                         0.1345])  # fmt: skip
+    t = np.minimum(np.abs(u) / 4.685, 1.0)
+    assert np.allclose(robust_weights(u, Robust.TUKEY), (1 - t * t) ** 2)
+    assert robust_weights(u, Robust.TUKEY)[-2:].tolist() == [0.0, 0.0]  # rejected from c on
+    assert np.all(robust_weights(u, Robust.NONE) == 1.0)
+    # psi(u) = w u: Huber's is u inside k, k sign(u) outside; Tukey's redescends to 0
+    assert np.isclose((robust_weights(u, Robust.HUBER) * u)[-1], 1.345)
+    rng = np.random.default_rng(0)
+    r = rng.normal(0.0, 2.0, 20000)
+    assert abs(robust_scale(r) - 2.0) < 0.05  # a Gaussian's sd
+    r[:6000] = 90.0  # 30 % outliers: the median is still an inlier's (inflated, not broken)
+    assert 2.0 < robust_scale(r) < 2.0 * 1.8
+    assert robust_scale(np.zeros(10), floor=0.3) == 0.3
+
+
+def test_the_light_is_fitted_robustly_with_up_to_half_the_points_outliers() -> None:
+    rng = np.random.default_rng(1)
+    T = rng.normal(128.0, 32.0, 1024)
+    W = 1.25 * T - 14.0 + rng.normal(0.0, 1.0, T.size)
+    W[:420] = DARK  # 41 % of the window: a flat patch
+    a, b = robust_light(T, W, contrast=True, near=1.0)  # 1.25 is within the +-20 % searched
+    assert abs(a - 1.25) < 0.01 and abs(b + 14.0) < 1.5
+    a, b = robust_light(T, W + 30.0 - 0.25 * T, contrast=False)  # W = T + 16 on the inliers
+    assert a == 1.0 and abs(b - 16.0) < 0.3
+
+
+@pytest.mark.parametrize("where", ["side", "stripe"])
+@pytest.mark.parametrize("fraction", [0.25, 0.33, 0.4])
+def test_tukey_holds_a_covered_window_that_plain_ssd_loses(fraction, where) -> None:
+    """The issue's claim: a flat patch covering 25-40 % of the window (one side, or a stripe
+    through the middle): plain SSD is lost at every frame (its residual, or pulled beyond
+    its range), and where nothing loses it, pulled by 0.3 px and more (0.39 px for a quarter
+    as a stripe, over 0.5 px elsewhere); Tukey is within 0.1 px (0.05 here) and rejects
+    about the covered fraction (within 0.05: the patch is rounded to whole pixels and the
+    window's bilinear samples mix its edges' columns)."""
+    seq = covered(fraction, where)
+    errors, results = _track(seq)
+    assert np.all(np.isinf(errors)), [r.reason for r in results]
+    tracker = SsdTracker(seq.frames[0], seq.rect, SsdSettings(max_residual=1e9))
+    pulled = []
+    for k in range(1, len(seq)):
+        r = tracker.update(seq.frames[k])
+        pulled.append(np.hypot(*(r.centre - seq.centres[k])) if r.ok else np.inf)
+        tracker.centre = seq.centres[k].copy()  # put back on the truth, as the lesson does
+    assert max(pulled) > 0.3, pulled
+    errors, results = _track(seq, robust="tukey")
+    assert errors.max() < 0.05, errors
+    rejected = np.array([r.rejected for r in results])
+    assert np.abs(rejected - fraction).max() < 0.05, rejected
+    assert all(r.residual < 0.15 for r in results)  # over the inliers: the noise's
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [{"method": "forward-additive"}, {"model": "affine"}, {"gradient": "masks"}, {"levels": 2},
+     {"normalise": "mean"}, {"normalise": "zncc"}, {"weighting": "gaussian"},
+     {"normalise": "zncc", "method": "forward-additive"}, {"predictor": "kalman"}],
+)  # fmt: skip
+def test_robust_weights_hold_with_every_option(settings) -> None:
+    seq = covered(0.4, "stripe", frames=8)
+    errors, results = _track(seq, robust="tukey", **settings)
+    assert errors.max() < 0.06, (settings, errors)
+    # the covered fraction, and up to 1.5 columns of mixed points at each edge (the 2 x 2
+    # masks' points are the 31 x 31 cells: a stripe of 13 px touches up to 15 of their columns)
+    assert all(0.37 < r.rejected < 0.4 + 3 / 31 for r in results), [r.rejected for r in results]
+
+
+def test_zncc_over_the_inliers_under_a_light_change_and_a_cover() -> None:
+    """ZNCC's statistics over the whole window would be the occluder's too; over the inliers
+    (the light fitted robustly) the window holds under I' = 1.3 I + 20 and a third covered,
+    where plain ZNCC is lost."""
+    seq = covered(0.33, "stripe", light=(1.3, 20.0))
+    errors, _ = _track(seq, normalise="zncc")
+    assert np.all(np.isinf(errors))
+    for method in ("inverse-compositional", "forward-additive"):
+        errors, results = _track(seq, normalise="zncc", robust="tukey", method=method)
+        assert errors.max() < 0.05 and all(abs(r.rejected - 0.33) < 0.06 for r in results)
+    drawn = results[-1].residual_image  # in the fit's light: the noise off the patch
+    assert np.abs(drawn[:, :8]).mean() < 0.08 and np.abs(drawn[:, 14:18]).mean() > 2.0
+
+
+def test_the_scale_is_re_estimated_at_every_iteration(monkeypatch) -> None:
+    """Why re-estimated: the first iteration's residual holds the misalignment (here 1.8 px a
+    frame), so a scale fixed there stays inflated and lets the patch in."""
+    seq = covered(0.4, "side", velocity=(1.5, 1.0), frames=8)
+    errors, _ = _track(seq, robust="tukey")
+    assert errors.max() < 0.05
+    first = {}
+    real_scale, real_register = continuous.robust_scale, continuous.Aligner._register_robust
+
+    def fixed(r, floor=0.0):  # the first iteration's, for the whole registration
+        return first.setdefault("s", real_scale(r, floor))
+
+    def register(self, *args, **kw):
+        first.clear()
+        return real_register(self, *args, **kw)
+
+    monkeypatch.setattr(continuous, "robust_scale", fixed)
+    monkeypatch.setattr(continuous.Aligner, "_register_robust", register)
+    errors, _ = _track(seq, robust="tukey")
+    assert errors.max() > 0.1  # lost, or pulled by the patch
+
+
+def test_robust_weights_cost_nothing_without_a_cover() -> None:
+    errors, results = _track(SEQ, robust="tukey")
+    plain, plain_results = _track(SEQ)
+    assert errors.max() < 0.05 and all(r.rejected < 0.05 for r in results)
+    assert all(p.rejected == 0.0 and p.weights is None for p in plain_results)
+    assert results[0].weights.shape == (32, 32) and results[0].weights.max() <= 1.0
+    # huber never rejects by its weight alone: its weights are above 0.5 within 2k
+    _, huber = _track(SEQ, robust="huber")
+    assert all(r.rejected < 0.05 for r in huber)
+
+
+def test_a_window_too_much_covered_is_lost_not_wrong() -> None:
+    # beyond the median's breakdown (half the window) the scale is the patch's: lost
+    for fraction in (0.55, 0.7):
+        errors, results = _track(covered(fraction, "side", frames=5), robust="tukey")
+        assert np.all(np.isinf(errors)), fraction
+    # a stated limit below it
+    errors, results = _track(covered(0.33, frames=4), robust="tukey", max_rejected=0.25)
+    assert np.all(np.isinf(errors))
+    assert all("of the window's pixels rejected, above 25 %" in r.reason for r in results)
+
+
+def test_robust_settings_and_the_command_line() -> None:
+    with pytest.raises(ValueError, match="robust=tukey weights the continuous fit"):
+        SsdSettings(robust="tukey", search="discrete")
+    with pytest.raises(ValueError, match="none | huber | tukey"):
+        SsdSettings(robust="cauchy")
+    with pytest.raises(ValueError, match="max_rejected"):
+        SsdSettings(max_rejected=0.0)
+    s = parse_settings(SsdSettings, ["robust=tukey", "max_rejected=0.4"])
+    assert s.robust == Robust.TUKEY and s.max_rejected == 0.4
+    text = "\n".join(settings_help(SsdSettings))
+    assert "robust=none" in text and "huber | tukey" in text and "max_rejected=0.5" in text

@@ -413,6 +413,8 @@ class SsdMethod(Method):
         words = f"{settings.model.value}, {settings.search.value}"
         if settings.normalise.value != "none":
             words += f", {settings.normalise.value}"
+        if settings.robust.value != "none":
+            words += f", {settings.robust.value} ({100 * result.rejected:.0f} % rejected)"
         return f"{words}; residual {float(result.residual):.3f}"
 
 

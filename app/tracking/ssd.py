@@ -16,11 +16,22 @@ the image (identity for a translation), the residual, and why it was lost if it 
   level the seed of the next (:mod:`app.tracking.continuous`), for a translation or an affine
   warp, by inverse composition (the Hessian made once) or forward addition.
 
+* ``robust=huber|tukey`` (continuous only): an M-estimator by iteratively reweighted least
+  squares inside the Gauss-Newton of (64), for a window partly covered: the scale
+  ``1.4826 median |r|`` re-estimated at every iteration, the weights ``psi(u) / u``, the step
+  ``(J^T W J)^-1 J^T W r``; with ``normalise``, ZNCC (or mean removal) over the inliers, the
+  light fitted robustly (:mod:`app.tracking.continuous`). The residual is then the RMS over
+  the inliers (weight above 0.5), and the result says the fraction of the window's pixels
+  rejected. Any model, method, gradient, weighting and number of levels.
+
 A window is **lost** (``ok`` False, ``reason`` says which and why; the tracker keeps its last
 good state, and its predictor coasts) when it leaves the image, when the best discrete match is
 on the edge of the search range (the motion may be beyond it), when Gauss-Newton moves it more
 than ``range_px`` or diverges, when the normal matrix of (64) is singular (too little texture),
-and when the residual is above ``max_residual``.
+when robust weights reject more than ``max_rejected`` of its pixels (too little of the
+window left to trust; with the scale a median, at most about half can be rejected: past half
+the window covered, the scale is the occluder's, nothing is rejected, and the residual test
+loses it), and when the residual is above ``max_residual``.
 """
 
 from __future__ import annotations
@@ -37,6 +48,7 @@ from app.tracking.continuous import (
     Gradient,
     Method,
     Model,
+    Robust,
     warped_window,
     window_inside,
 )
@@ -51,6 +63,7 @@ __all__ = [
     "Model",
     "Normalise",
     "PredictorKind",
+    "Robust",
     "Search",
     "SsdResult",
     "SsdSettings",
@@ -98,6 +111,8 @@ class SsdSettings:
     max_residual: float = 0.5  # lost above this residual (RMS / template sd)
     template: TemplateSource = TemplateSource.FIRST  # the first image's window or the last
     period_s: float = 0.04  # [s] the image period (the predictor's)
+    robust: Robust = Robust.NONE  # continuous: M-estimator weights (IRLS) for a covered patch
+    max_rejected: float = 0.5  # robust: lost when more than this fraction of pixels is rejected
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -119,6 +134,13 @@ class SsdSettings:
             raise ValueError("tolerance_px, max_residual and period_s must be positive")
         if self.accept < 0:
             raise ValueError(f"accept={self.accept}: expected 0 or more")
+        if not 0.0 < self.max_rejected <= 1.0:
+            raise ValueError(f"max_rejected={self.max_rejected}: expected a fraction in (0, 1]")
+        if self.robust != Robust.NONE and self.search == Search.DISCRETE:
+            raise ValueError(
+                f"robust={self.robust.value} weights the continuous fit: use search=continuous, "
+                "or robust=none with search=discrete"
+            )
         if self.search == Search.DISCRETE and self.model == Model.AFFINE:
             raise ValueError(
                 "search=discrete searches translations only: use model=translation, or "
@@ -131,7 +153,9 @@ class SsdResult:
     """One update. ``centre`` (2,) [px] and ``linear`` (2, 2) (template -> image) are where the
     search ended (not to be trusted when ``ok`` is False). ``residual``: the RMS of the
     normalised window minus the normalised template, divided by the normalised template's
-    standard deviation (1 for zncc) [1]; 0 is a perfect match, about 1.4 an unrelated window."""
+    standard deviation (1 for zncc) [1]; 0 is a perfect match, about 1.4 an unrelated window.
+    With robust weights: that RMS over the inliers only (robust weight above 0.5), and
+    ``rejected`` the fraction of the window's pixels that are not inliers."""
 
     ok: bool
     reason: str  # why the window was lost ("" if not)
@@ -145,6 +169,8 @@ class SsdResult:
     score: float = math.nan  # discrete: the normalised score of the best candidate
     integer_px: np.ndarray | None = None  # discrete: c - predicted before interpolation
     window: np.ndarray | None = None  # (h, w) the window acquired at the answer, grey
+    rejected: float = 0.0  # robust: the fraction of the window's pixels rejected (else 0) [1]
+    weights: np.ndarray | None = None  # robust: the weights at the residual's points (h, w)
     aligner: Aligner | None = field(default=None, repr=False)  # the level-0 template's
 
     @property
@@ -212,7 +238,8 @@ class SsdTracker:
             c = pyramid.to_level(centre, lv) - np.asarray(offset) / (1 << lv)
             self._aligners.append(Aligner(im, c, shape, A, model=s.model, method=s.method,
                                           gradient=s.gradient, normalise=s.normalise,
-                                          weighting=s.weighting, clamp=lv > 0))  # fmt: skip
+                                          weighting=s.weighting, clamp=lv > 0,
+                                          robust=s.robust))  # fmt: skip
             if s.search == Search.DISCRETE:
                 self._templates.append(translated_window(im, c, shape, clamp=True))
         self.template = self._aligners[0].template  # (h, w) grey, for drawing
@@ -244,6 +271,10 @@ class SsdTracker:
             result = self._discrete(img, start)
         else:
             result = self._continuous(img, start)
+        if result.ok and result.rejected > s.max_rejected:
+            result.ok = False
+            result.reason = (f"{100 * result.rejected:.0f} % of the window's pixels rejected, "
+                             f"above {100 * s.max_rejected:g} %")  # fmt: skip
         if result.ok and result.residual > s.max_residual:
             result.ok = False
             result.reason = f"residual {result.residual:.3g} above {s.max_residual:g}"
@@ -283,6 +314,11 @@ class SsdTracker:
                 why = f"the window moved {moved:.1f} px, beyond its range of {s.range_px:g} px"
                 return self._result(False, why, c, A, start, iterations=total)
         win = reg.window
+        if s.robust != Robust.NONE:  # the final window and its weights (register made them)
+            if s.levels > 1:
+                win = None  # made again from the whole image, and weighted
+            return self._finish(img, c, A, start, win, reg.residual if win is not None else None,
+                                iterations=total, robust_from=reg)  # fmt: skip
         if s.method == Method.FORWARD_ADDITIVE or s.levels > 1:
             win = None  # the last window was not the answer's at level 0 as it is drawn
         return self._finish(img, c, A, start, win, reg.residual if win is not None else None,
@@ -313,19 +349,29 @@ class SsdTracker:
                                 start, **extra)  # fmt: skip
         return self._finish(img, c, np.eye(2), start, None, None, **extra)
 
-    def _finish(self, img, c, A, start, window, residual, **extra) -> SsdResult:
-        """The result at the answer (c, A): the window there, its residual and image."""
+    def _finish(self, img, c, A, start, window, residual, robust_from=None,
+                **extra) -> SsdResult:  # fmt: skip
+        """The result at the answer (c, A): the window there, its residual and image (with
+        robust weights, ``robust_from`` the level-0 Registration: its rejected fraction and
+        weights, or, for a window made here, the window's own)."""
         lin = None if self.settings.model == Model.TRANSLATION else A
         al = self._aligners[0]
+        rejected, wts = 0.0, None
+        if robust_from is not None:
+            rejected, wts = robust_from.rejected, robust_from.weights
         if window is None:
             if not window_inside(img.shape, c, lin, self.shape):
                 return self._result(False, "the window left the image", c, A, start, **extra)
             window = warped_window(img, c, lin, self.shape, clamp=True)
-            residual = al.residual_of(window)
+            if robust_from is None:
+                residual = al.residual_of(window)
+            else:
+                residual, rejected, wts = al.robust_residual(window)
         res = self._result(True, "", c, A, start, **extra)
         res.residual = residual
         res.window = window
         res.aligner = al
+        res.rejected, res.weights = rejected, wts
         return res
 
     @staticmethod

@@ -2,10 +2,13 @@
 sub-pixel displacement is recovered (continuous SSD within 0.05 px, discrete search exact to
 the integer and refined below 0.1 px); a brightness change biases plain SSD by the amount the
 first-order analysis predicts, and normalisation removes the bias; the pyramid extends the
-motion one update holds, about as 2^L - 1."""
+motion one update holds, about as 2^L - 1; robust weights (Tukey) hold a window partly
+covered by a flat patch, which plain SSD loses, and reject about the covered fraction of
+its pixels."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -130,6 +133,81 @@ def check_pyramid() -> CheckResult:
     )
 
 
+COVERINGS = (("side", 0.3), ("stripe", 0.4))  # where the patch is, and how much it covers
+COVER_FRAMES = 40
+NO_RESIDUAL_TEST = 1e9  # max_residual that never loses a window
+
+
+def _covered(at: str, fraction: float) -> list:
+    """The lesson's frames (default scene: 0.7 px/frame, 1 grey of noise) with a flat patch
+    at 40 grey covering ``fraction`` of the window's width (its side, or a stripe)."""
+    tracking = Tracking(resolve_params(PARAMS, ID, {"cover_fraction": fraction,
+                                                    "cover_at": at}))  # fmt: skip
+    return [tracking.last] + [tracking.step() for _ in range(COVER_FRAMES)]
+
+
+def _follow(frames: list, **settings) -> tuple[float, int, float, str]:
+    """The tracker of the lesson's window (its settings as the lesson's, changed by
+    ``settings``) on ``frames``, put back on the truth when lost as the lesson does:
+    ``(largest error [px] (inf if lost), frames lost, mean fraction rejected, the first
+    loss's reason)``."""
+    params = resolve_params(PARAMS, ID, {})
+    settings = dataclasses.replace(scene.settings_of(params), **settings)
+    tracker = SsdTracker(frames[0].image, scene.rect_of(params), settings)
+    worst, lost, rejected, why = 0.0, 0, [], ""
+    for f in frames[1:]:
+        r = tracker.update(f.image)
+        if r.ok:
+            worst = max(worst, float(np.hypot(*(r.centre - f.truth))))
+            rejected.append(r.rejected)
+        else:
+            worst, lost, why = math.inf, lost + 1, why or r.reason
+            tracker.centre = f.truth.copy()
+    return worst, lost, float(np.mean(rejected)) if rejected else math.nan, why
+
+
+def check_robust() -> CheckResult:
+    """A flat patch (40 grey) covering the window's side (30 %) or a stripe through its
+    middle (40 %): plain SSD is lost at every frame (its residual far above max_residual),
+    and off by more than 0.5 px where nothing loses it; Tukey's weights hold it within
+    0.1 px, rejecting about the covered fraction of the pixels (the rounding of the patch to
+    whole pixels and the window's bilinear samples add up to a column per edge), with the
+    windows normalised (ZNCC over the inliers) too."""
+    parts, lost_share, biased, tukey, off, zncc = [], [], [], [], [], []
+    for at, fraction in COVERINGS:
+        frames = _covered(at, fraction)
+        n = len(frames) - 1
+        _, plain_lost, _, _ = _follow(frames)
+        plain_err, _, _, why = _follow(frames, max_residual=NO_RESIDUAL_TEST)
+        t_err, t_lost, t_rej, _ = _follow(frames, robust="tukey")
+        z_err, _, _, _ = _follow(frames, robust="tukey", normalise="zncc")
+        lost_share.append(plain_lost / n)
+        biased.append(plain_err)
+        tukey.append(t_err)
+        off.append(abs(t_rej - fraction) if t_lost == 0 else math.inf)
+        zncc.append(z_err)
+        parts.append(
+            f"{100 * fraction:.0f} % covered ({at}): plain SSD lost in {plain_lost} of {n} "
+            "frames, and without the residual test "
+            + (
+                f"off by up to {plain_err:.2f} px"
+                if math.isfinite(plain_err)
+                else f"pulled off ({why})"
+            )
+            + f"; Tukey within "
+            f"{t_err:.3f} px, rejecting {100 * t_rej:.1f} % of the pixels; Tukey with ZNCC "
+            f"{z_err:.3f} px"
+        )
+    return CheckResult.of(
+        "; ".join(parts),
+        Claim.above("ssd-lost", min(lost_share), 0.9),
+        Claim.above("ssd-biased-without-the-residual-test", min(biased), 0.5),
+        Claim.below("tukey-within-0.1px", max(tukey), 0.1),
+        Claim.below("rejected-as-covered", max(off), 0.05),
+        Claim.below("tukey-zncc-within-0.1px", max(zncc), 0.1),
+    )
+
+
 CHECKS = (
     Check(
         "subpixel-displacement-recovered",
@@ -149,5 +227,12 @@ CHECKS = (
         "The motion one update holds grows with the pyramid's levels about as 2^L - 1 (one "
         "solve of (64) per level)",
         check_pyramid,
+    ),
+    Check(
+        "robust-weights-hold-a-covered-patch",
+        "A flat patch covering 30-40 % of the window loses plain SSD (or biases it by more "
+        "than 0.5 px); Tukey's weights hold it within 0.1 px and reject about the covered "
+        "fraction of its pixels, with and without ZNCC",
+        check_robust,
     ),
 )

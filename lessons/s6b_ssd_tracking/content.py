@@ -6,14 +6,15 @@ import numpy as np
 
 from app.course.frame_feed import IMAGES_PARAM
 from app.course.lesson import Equation, Param, Step
-from app.tracking.ssd import Measure, Model, Normalise, Search
-from lessons.s6b_ssd_tracking.scene import PERIOD, Motion
+from app.tracking.ssd import Measure, Model, Normalise, Robust, Search
+from lessons.s6b_ssd_tracking.scene import PERIOD, CoverAt, Motion
 
 ID = "6b-ssd-tracking"
 
 _TRACKER = "the tracker"
 _SCENE = "the scene"
 _LIGHT = "the light"
+_COVER = "the cover"
 PARAMS = (
     Param.choice("search", Search.CONTINUOUS, help="discrete: (61) over the displacements "
                  "within range_px; continuous: Gauss-Newton on (64)", group=_TRACKER),
@@ -27,6 +28,9 @@ PARAMS = (
                  "contrast)", group=_TRACKER),
     Param.choice("model", Model.TRANSLATION, help="continuous search: the warp estimated, a "
                  "translation c or an affine c + A x", group=_TRACKER),
+    Param.choice("robust", Robust.NONE, help="continuous search: least squares, or an "
+                 "M-estimator (iteratively reweighted least squares) that down-weights "
+                 "(Huber) or rejects (Tukey) the pixels that do not match", group=_TRACKER),
     Param.int("iterations", 20, low=1, high=30, help="continuous: Gauss-Newton iterations per "
               "level at most (1: the tutorial's one solve of (64) per image)", group=_TRACKER),
     Param.float("accept", 0.0, low=0.0, high=1.0, step=0.01, help="discrete: stop at the "
@@ -56,6 +60,14 @@ PARAMS = (
     Param.float("light_period_s", 3.0, low=1.0, high=20.0, step=0.5, unit="s",
                 help="the light goes from as it was (the template's) to its peak and back "
                 "in this time", group=_LIGHT),
+    Param.float("cover_fraction", 0.0, low=0.0, high=0.6, step=0.05, help="a flat patch in "
+                "front of the texture, moving with the window, covers this fraction of its "
+                "width (all its height; never the first image, the template's)",
+                group=_COVER),
+    Param.choice("cover_at", CoverAt.SIDE, help="the patch covers the window's left side or a "
+                 "stripe through its middle", group=_COVER),
+    Param.float("cover_grey", 40.0, low=0.0, high=255.0, step=1.0, unit="grey levels",
+                help="the patch's grey (the texture's mean is 128, its sd 32)", group=_COVER),
     IMAGES_PARAM,
 )  # fmt: skip
 
@@ -86,6 +98,12 @@ EQUATIONS = (
              r"\mathbf g(\mathbf x),\qquad \mathbf c^{+} = \mathbf c^{-} + \hat{\mathbf d}",
              "with h the template minus the current window (the printed sign assumes it); "
              "iterated, and for an affine warp c + A x, it is Gauss-Newton"),
+    Equation("64, robust", r"\Big[\sum_{\mathbf x} w_i\, \mathbf g\, \mathbf g^T\Big]\, "
+             r"\mathbf d = \sum_{\mathbf x} w_i\, h\, \mathbf g,\quad w_i = "
+             r"\frac{\psi(r_i / s)}{r_i / s},\quad s = 1.4826\, \operatorname{median}_i "
+             r"|r_i|", "an M-estimator, min Σ ρ(r/s), by reweighted least squares: s and w "
+             "made again at every iteration; Tukey's ψ is 0 beyond 4.685 s (rejected), "
+             "Huber's bounded beyond 1.345 s"),
     Equation("pyramid", r"d_{\max}(L) \approx d_{\max}(1)\,(2^{L} - 1)", "L levels, each "
              "made by summing 2 x 2 pixels of the one below, each correcting what the one "
              "above left"),
@@ -160,6 +178,16 @@ def _light_biases(loop, p) -> bool:
 def _normalised_unbiased(loop, p) -> bool:
     return (p["normalise"] == Normalise.ZNCC and (p["brightness"] != 0 or p["contrast"] != 1)
             and _held(recent(loop), _light_frames(p), 0.05))  # fmt: skip
+
+
+def _robust_holds(loop, p) -> bool:
+    """Tukey's weights hold a window a quarter or more covered: 30 frames within 0.1 px, and
+    the fraction of its pixels rejected within 0.1 of the fraction covered."""
+    rows = recent(loop)[-30:]
+    return (p["robust"] == Robust.TUKEY and p["search"] == Search.CONTINUOUS
+            and p["cover_fraction"] >= 0.25 and _held(rows, 30, 0.1)
+            and abs(float(np.mean([f["rejected"] for f in rows])) - p["cover_fraction"]) < 0.1
+            )  # fmt: skip
 
 
 def _affine_holds(loop, p) -> bool:
@@ -264,5 +292,27 @@ STEPS = (
         _affine_holds,
         setup={"motion": "turn"},
         tries={"model": "affine"},
+    ),
+    Step(
+        "A patch partly covered: robust weights",
+        "Here a flat dark patch covers 30 % of the window (its left side). Plain SSD sums "
+        "the squared differences over every pixel, and the covered ones differ by about 90 "
+        "grey levels: the residual is far above max_residual and the window is lost at "
+        "every frame (without that test it is pulled off by up to 0.6 px). An "
+        "M-estimator minimises Σ ρ(r/s) instead, by iteratively reweighted least squares "
+        "inside the Gauss-Newton of (64): each iteration takes the scale s = 1.4826 × the "
+        "median |r| (re-estimated as the fit converges), gives each pixel the weight "
+        "w = ψ(r/s)/(r/s) and solves [Σ w g gᵀ] d = Σ w h g. With inverse composition only "
+        "the weights change: the gradients are still the template's. Tukey's biweight "
+        "gives 0 to a residual beyond 4.685 s, so the covered pixels are rejected, not "
+        "averaged in. The median breaks down at half the window: past 50 % covered, no "
+        "weights can tell which pixels are the texture's.",
+        "Set robust = tukey: the window holds within a few hundredths of a pixel of the "
+        "truth, and the readout says about 31 % of its pixels are rejected: the covered ones "
+        "and a mixed column at the patch's edge (the weights panel shows them black). Try "
+        "cover_at = stripe, or cover_fraction = 0.55.",
+        _robust_holds,
+        setup={"cover_fraction": 0.3},
+        tries={"robust": "tukey"},
     ),
 )

@@ -46,8 +46,9 @@ def configure(loop: SceneLoop, params) -> None:
 
 def frame_row(f) -> dict:
     """What one frame records: the error against the truth (NaN when lost; always NaN on a
-    video: no truth), the tracked centre (NaN when lost), the residual, the work done and
-    the light (NaN on a video)."""
+    video: no truth), the tracked centre (NaN when lost), the residual, the work done, the
+    fraction of the window's pixels robust weights rejected (0 without them) and the light
+    (NaN on a video)."""
     r = f.result
     truth = f.truth is not None
     err = r.centre - f.truth if r.ok and truth else np.full(2, math.nan)
@@ -69,6 +70,7 @@ def frame_row(f) -> dict:
         "restarted": bool(not truth and f.reseeded),  # a video began again here
         "evaluated": int(r.evaluated),
         "iterations": int(r.iterations),
+        "rejected": float(r.rejected),  # robust weights: the fraction of pixels rejected
         "contrast_a": a,
         "brightness_b": b,
     }

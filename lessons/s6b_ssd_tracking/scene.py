@@ -9,6 +9,11 @@ centre. The light is ``I' = a(t) I + b(t)`` with ``a = 1 + (contrast - 1) s(t)``
 ``b = brightness s(t)`` and ``s(t) = (1 - cos(2 pi t / light_period_s)) / 2``: the first image
 (the template's) is lit as the texture is, and the change is whole at half a period.
 
+A **cover** (``cover_fraction`` > 0; never on the first image, the template's): a flat patch
+of grey ``cover_grey`` in front of the texture, moving with the true window and covering
+``cover_fraction`` of its width, all its height: on its left side or as a stripe through its
+middle (``cover_at``), over the light and under the noise (:func:`cover_rect`).
+
 The template is always the first image's window (``template = first``); a change of the
 tracker's settings starts a new tracker on it, placed at the truth, and so does a lost window
 (the run goes on; the losses are counted).
@@ -23,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.core.choice import Choice
-from app.imaging.texture_images import Texture, quantise
+from app.imaging.texture_images import Texture, cover, quantise
 from app.tracking.ssd import SsdResult, SsdSettings, SsdTracker
 
 SHAPE = (192, 256)  # the camera image (h, w) [px]
@@ -31,7 +36,7 @@ PERIOD = 0.04  # [s] one image per tick (25 Hz)
 PATH_SIDE_PX = 48.0  # the square the window's centre runs round [px]
 SEED = 3  # the texture's and the noise's
 TRACKER_KEYS = ("search", "measure", "levels", "normalise", "model", "iterations", "accept",
-                "subpixel", "range_px", "max_residual", "window")  # fmt: skip
+                "subpixel", "range_px", "max_residual", "window", "robust")  # fmt: skip
 
 
 class Motion(Choice):
@@ -39,6 +44,28 @@ class Motion(Choice):
 
     SLIDE = "slide", "slide (translation)"
     TURN = "turn", "slide, turn and breathe (affine)"
+
+
+class CoverAt(Choice):
+    """Where the flat patch covers the window."""
+
+    SIDE = "side", "its left side"
+    STRIPE = "stripe", "a stripe through its middle"
+
+
+def cover_rect(centre, params) -> tuple[float, float, float, float] | None:
+    """The cover's ``(x, y, w, h)`` [px] (rounded to whole pixels by
+    :func:`app.imaging.texture_images.cover`) about the true window's ``centre``: a
+    ``window`` px square, ``cover_fraction`` of its width covered on its left side or about
+    its middle; None without a cover."""
+    f = float(params["cover_fraction"])
+    if f <= 0.0:
+        return None
+    n = float(params["window"])
+    x0, y0 = centre[0] - n / 2.0, centre[1] - n / 2.0  # the window's outer edges
+    if params["cover_at"] == CoverAt.STRIPE:
+        x0 = centre[0] - f * n / 2.0
+    return (x0, y0, f * n, n)
 
 
 @functools.cache
@@ -98,6 +125,9 @@ def render(k: int, centre, linear, params) -> np.ndarray:
     offset = np.asarray(centre) - np.asarray(linear) @ start_centre()  # c0 of frame 0 -> c
     a, b, _ = light(k * PERIOD, params)
     img = a * texture().render(SHAPE, offset, linear, dtype=np.float32) + b
+    rect = cover_rect(centre, params) if k > 0 else None
+    if rect is not None:
+        img = cover(img, rect, float(params["cover_grey"]))
     if params["noise"] > 0:
         img = img + np.random.default_rng([SEED, k]).normal(0.0, params["noise"], SHAPE)
     return quantise(img)
@@ -123,6 +153,7 @@ def settings_of(params) -> SsdSettings:
         iterations=int(params["iterations"]),
         max_residual=float(params["max_residual"]),
         period_s=PERIOD,
+        robust=params["robust"],
     )
 
 

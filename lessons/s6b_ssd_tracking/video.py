@@ -27,7 +27,8 @@ from app.tracking.auto_init import min_eigenvalue_map, ssd_window
 from app.tracking.ssd import SsdResult, SsdTracker
 from lessons.s6b_ssd_tracking.scene import TRACKER_KEYS, Frame, settings_of
 
-SCENE_KEYS = ("speed", "motion", "noise", "brightness", "contrast", "light_period_s")
+SCENE_KEYS = ("speed", "motion", "noise", "brightness", "contrast", "light_period_s",
+              "cover_fraction", "cover_at", "cover_grey")  # fmt: skip
 
 
 def _rect_centred(centre, n: int) -> tuple[float, float, int, int]:

@@ -16,7 +16,7 @@ from app.course.view import ImagePanel, Plot, View, inert
 from app.course.views.screen import screen
 from app.course.views.ssd_tracking import camera_image, window_strip
 from app.imaging import palette
-from app.tracking.ssd import Search
+from app.tracking.ssd import Robust, Search
 from lessons.s6b_ssd_tracking.video import SCENE_KEYS
 
 PLOT_FRAMES = 300  # the plots show the last 12 s
@@ -30,6 +30,8 @@ def _how(p) -> str:
             how += f", accept {p['accept']:g}"
     else:
         how = f"continuous (64), {p['model'].value}, {p['iterations']} it/level"
+        if p["robust"] != Robust.NONE:
+            how += f", {p['robust'].value}"
     return f"{how}, {p['levels']} level{'s' if p['levels'] > 1 else ''}, {p['normalise'].value}"
 
 
@@ -38,8 +40,11 @@ def _titles(loop: SceneLoop, f) -> list[str]:
     if f.light is None:  # a video
         return [_how(p), f"your video: {position(loop.state['feed'], f.k)} ({NO_TRUTH})"]
     a, b, _ = f.light
-    return [_how(p), f"{p['speed']:g} px/frame, light a = {a:.2f}, b = {b:+.0f}, "
-            f"noise {p['noise']:g}"]  # fmt: skip
+    scene_line = (f"{p['speed']:g} px/frame, light a = {a:.2f}, b = {b:+.0f}, "
+                  f"noise {p['noise']:g}")  # fmt: skip
+    if p["cover_fraction"] > 0:
+        scene_line += f", {100 * p['cover_fraction']:.0f} % covered"
+    return [_how(p), scene_line]
 
 
 def _recent(loop: SceneLoop) -> list[dict]:
@@ -103,6 +108,25 @@ def _video_readout(loop: SceneLoop) -> str:
     return "\n\n".join(lines)
 
 
+def _robust_lines(p, held: list[dict]) -> list[str]:
+    """What the robust weights did since the last change (and what the cover is)."""
+    cover = p["cover_fraction"]
+    lines = []
+    if p["robust"] != Robust.NONE and p["search"] == Search.CONTINUOUS and held:
+        rejected = float(np.mean([r["rejected"] for r in held]))
+        text = (f"Robust weights, {p['robust'].label}: **{100 * rejected:.1f} %** of the "
+                "window's pixels rejected (weight ≤ 0.5) on average")  # fmt: skip
+        if cover > 0:
+            text += f", where the patch covers {100 * cover:.0f} % of it"
+        lines.append(text + ".")
+    elif cover > 0 and p["robust"] == Robust.NONE:
+        lines.append(
+            f"A flat patch (grey {p['cover_grey']:.0f}) covers {100 * cover:.0f} % "
+            "of the window: plain SSD counts every covered pixel's difference."
+        )
+    return lines
+
+
 def readout(loop: SceneLoop) -> str:
     if loop.state["tracking"].video:
         return _video_readout(loop)
@@ -118,8 +142,11 @@ def readout(loop: SceneLoop) -> str:
         r = f.result
         if r.ok:
             err = r.centre - f.truth
-            lines.append(f"Now: error **({err[0]:+.3f}, {err[1]:+.3f}) px**, residual "
-                         f"{r.residual:.3f} (RMS / template sd).")  # fmt: skip
+            lines.append(
+                f"Now: error **({err[0]:+.3f}, {err[1]:+.3f}) px**, residual "
+                f"{r.residual:.3f} (RMS / template sd"
+                f"{', over the inliers' if p['robust'] != Robust.NONE else ''})."
+            )
         else:
             lines.append(f"Now: **lost**: {r.reason}. The lesson puts the window back on "
                          "the truth.")  # fmt: skip
@@ -129,6 +156,7 @@ def readout(loop: SceneLoop) -> str:
                      f"**{e.mean():.3f} px**, largest **{e.max():.3f} px**; "
                      f"{len(rows) - len(held)} lost.")  # fmt: skip
     lines += _work(p, rows)
+    lines += _robust_lines(p, held)
     a, b, _ = f.light
     if (a != 1.0 or b != 0.0) and p["search"] == Search.CONTINUOUS:
         bias = tracking.tracker.light_bias(a, b)
@@ -185,6 +213,7 @@ def _residual_plot(loop: SceneLoop, t: np.ndarray, column) -> Plot:
     series = [
         ("residual", residual, palette.CURRENT),
         ("lost above", np.full(len(t), p["max_residual"]), palette.ERROR),
+        ("fraction rejected (robust)", column("rejected"), palette.ESTIMATE),
     ]
     if loop.state["tracking"].video:  # its light is unknown
         return Plot("residual (RMS difference / template sd)", t, tuple(series),
@@ -227,9 +256,14 @@ def draw(loop: SceneLoop) -> View:
         window, residual = r.window, r.residual_image
     camera = camera_image(f.image, (n, n), f.truth, f.truth_linear, centre, linear, ok, start,
                           _titles(loop, f), scale=display_scale(f.image.shape))  # fmt: skip
-    strip = window_strip(tracking.tracker.template, window, residual,
-                         footer=["residual: red brighter, blue darker than the template "
-                                 "(±1 sd)"])  # fmt: skip
+    robust = p["robust"] != Robust.NONE and p["search"] == Search.CONTINUOUS
+    footer = ["residual: red brighter, blue darker than the template (±1 sd)"]
+    weights = None
+    if robust:
+        footer.append("weights: white 1, black 0 (rejected)")
+        weights = np.ones((n, n)) if r is None else r.weights
+    strip = window_strip(tracking.tracker.template, window, residual, footer=footer,
+                         weights=weights, show_weights=robust)  # fmt: skip
     rows = loop.rows[-PLOT_FRAMES:]
     t = np.array([row["t"] for row in rows])
 

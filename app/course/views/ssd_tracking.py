@@ -3,7 +3,8 @@ template, the current window and their residual side by side, magnified.
 
 Marks on the camera image: the tracked window (orange; red and dashed where a lost search
 ended), the true window (green; none on a video, which has no truth) and where the update
-started (violet cross). Images are RGB
+started (violet cross). With robust weights a fourth panel shows them (white 1, black 0: the
+pixels rejected). Images are RGB
 uint8; pixel coordinates as the trackers' (the centre of the top-left pixel at (0, 0)),
 mapped to the enlarged image as ``x' = s x + (s - 1) / 2``.
 """
@@ -19,7 +20,13 @@ from app.imaging import palette
 from app.imaging.annotate import draw_path, draw_text
 from app.imaging.marks import draw_marks
 
-__all__ = ["camera_image", "residual_colours", "window_corners", "window_strip"]
+__all__ = [
+    "camera_image",
+    "residual_colours",
+    "weight_image",
+    "window_corners",
+    "window_strip",
+]
 
 BANNER_PX = 22  # [px] of the enlarged image per title line
 
@@ -109,6 +116,17 @@ def residual_colours(residual: np.ndarray, full_scale: float = 1.0) -> np.ndarra
     return np.rint(out).astype(np.uint8)
 
 
+def weight_image(weights: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Robust weights in [0, 1] as grey (white 1, black 0), on a ``shape = (h, w)`` grid: the
+    residual's points are the pixels (central differences) or the (h-1, w-1) cells between
+    them (the 2 x 2 masks), which are padded by repeating the last row and column."""
+    wts = np.clip(np.asarray(weights, dtype=float), 0.0, 1.0)
+    h, w = shape
+    if wts.shape != (h, w):
+        wts = np.pad(wts, ((0, h - wts.shape[0]), (0, w - wts.shape[1])), mode="edge")
+    return 255.0 * wts
+
+
 def window_strip(
     template: np.ndarray,
     window: np.ndarray | None,
@@ -116,9 +134,13 @@ def window_strip(
     labels: Sequence[str] = ("template", "window", "residual"),
     footer: Sequence[str] = (),
     width_px: int = 128,
+    weights: np.ndarray | None = None,
+    show_weights: bool = False,
 ) -> np.ndarray:
     """The template, the current window and the residual side by side, each enlarged to
-    about ``width_px`` (nearest pixel), labelled; a lost window's panels say so."""
+    about ``width_px`` (nearest pixel), labelled; a lost window's panels say so. With
+    ``show_weights`` a fourth panel, "weights": the robust ``weights`` at the residual's
+    points (white 1, black 0; None: lost)."""
     h, w = template.shape
     m = max(1, width_px // max(h, w))
     gap = 10
@@ -137,6 +159,11 @@ def window_strip(
         panel(None if window is None else _grey_rgb(window), labels[1]),
         panel(None if residual is None else residual_colours(residual), labels[2]),
     ]
+    labels = list(labels[:3])
+    if show_weights:
+        shown = None if weights is None else _grey_rgb(weight_image(weights, (h, w)))
+        panels.append(panel(shown, "weights"))
+        labels.append("weights")
     height = max(p.shape[0] for p in panels)
     widths = [max(p.shape[1], _text_width(label) + 12) for p, label in zip(panels, labels,
                                                                           strict=True)]  # fmt: skip
