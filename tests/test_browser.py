@@ -224,8 +224,7 @@ def test_every_lesson_opens_in_the_browser(playwright, tmp_path_factory) -> None
             first_step = page.get_by_text(f"Step 1 of {len(lesson.steps)}", exact=False)
             expect(first_step).to_be_visible()
             poll(lambda: session.views_shown > 0, f"a view of {lesson.id}", page=page)
-            page.wait_for_timeout(1500)  # let software WebGL draw the new scene
-            page.screenshot(path=str(shots / f"{lesson.id}.png"))
+            page.screenshot(path=str(shots / f"{lesson.id}.png"))  # as far as WebGL has drawn
     finally:
         context.close()
         course.stop()
