@@ -158,7 +158,8 @@ STEPS = (
         "the bar and method 1 has nothing it can measure: it loses the opening. VI-D's answer "
         "is an observer that notes the disappearance and keeps predicting the feature from "
         "its observed motion (an alpha-beta filter, VI-C): the window moves on with the "
-        "prediction until the opening comes out from under the bar.",
+        "prediction until the opening comes out from under the bar. The other three have no "
+        "observer here, and the bar takes them all (the edges are pulled by its edge first).",
         "Set occluder_speed_px_s = 120 and coast_samples = 25 and play: method 1 shows "
         "'(predicted)' while the bar covers the opening, then measures again, and its error "
         "returns to hundredths of a pixel. (Lesson 5d's last steps do the same inside the "
