@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.control.gain_schedule import VISP_TUTORIAL_GAIN, VISP_TUTORIAL_MU, GainSchedule
 from app.control.ibvs import DepthIn, JacobianAt
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
@@ -40,6 +41,19 @@ EQUATIONS = (
     Equation("50", r"J^{+} = (J^{T} J)^{-1} J^{T}", "pseudo-inverse for k > m (8 > 6 here)"),
     Equation("54", r"u = J^{-1}(r)\,\dot f", "resolved rate"),
     Equation("55", r"u = K\,J^{+}(r)\,e(f), \qquad e(f) = f_d - f", "the proportional law"),
+    Equation(
+        "ViSP",
+        r"K = \lambda(x) = (\lambda_0 - \lambda_\infty)\, "
+        r"e^{-\frac{\lambda'_0}{\lambda_0 - \lambda_\infty} x} + \lambda_\infty, \qquad "
+        r"x = \| J^{+} e \|_\infty",
+        "vpAdaptiveGain, evaluated on the velocity-space error J+ e (gain_schedule = adaptive)",
+    ),
+    Equation(
+        "ViSP",
+        r"u = \lambda\, J^{+} e - \lambda\, J^{+}_{0} e_0\, e^{-\mu t}",
+        "vpServo's continuous start: J+_0 e_0 is J+ e at the first sample, t = k T "
+        "(continuous_start_mu = mu)",
+    ),
 )
 
 
@@ -47,6 +61,7 @@ EQUATIONS = (
 
 
 STRAIGHT = 0.99  # image paths this straight (chord / length of the worst) count as straight
+ADAPTIVE_SAMPLES = 200  # the adaptive gain converges within this (the constant 0.5: 327)
 AT_GOAL_MM = 1.0  # step 5: the run ends this close to the goal pose [mm]
 
 
@@ -217,6 +232,30 @@ STEPS = (
         setup={},
         tries={"delay_frames": 3, "gain": 6.0},
     ),
+    Step(
+        "An adaptive gain, as ViSP's",
+        "With a constant K the command is large when the error is large and tiny near the "
+        "goal, so the last pixels take most of the run. ViSP's vpAdaptiveGain makes K a "
+        "function of the error: lambda(x) = (l0 - linf) exp(-(l0' / (l0 - linf)) x) + linf, "
+        "from linf far away up to l0 near the goal. Which error: vpServo evaluates it on "
+        "x = ||J+ e||_inf, the camera displacement the law asks for, not on the image error. "
+        "ViSP's tutorial uses (l0, linf, l0') = (4, 0.4, 30): from the default start the "
+        "run then converges in 106 samples instead of 327 (the checks reproduce ViSP's own "
+        "figures: 91 instead of 191). The first command still jumps from rest; ViSP's "
+        "*continuous start* subtracts lambda J+_0 e_0 exp(-mu t), so the command starts at "
+        "zero and tends to the plain law.",
+        "Set gain_schedule = adaptive and play: the velocities stay large for longer, as the "
+        "gain climbs toward 4 near the goal, and the run converges in about a third of the "
+        "samples. Then set continuous_start_mu = 4 and "
+        "play again: the velocities start from zero, for a few samples more (113).",
+        lambda loop, p: (
+            p["gain_schedule"] == GainSchedule.ADAPTIVE
+            and loop.converged
+            and loop.k < ADAPTIVE_SAMPLES
+        ),
+        setup={},
+        tries={"gain_schedule": "adaptive"},
+    ),
 )
 
 
@@ -225,6 +264,12 @@ STEPS = (
 VISP_START_TRANSLATION = (0.15, -0.1, 1.0)  # [m]
 VISP_START_THETA_U_DEG = (10.0, -10.0, 50.0)  # theta-u [deg], as vpHomogeneousMatrix takes it
 VISP_ITERATIONS = 191  # documented in ViSP's tutorial-boost-vs ("Convergence in 191 iterations")
+VISP_ADAPTIVE_ITERATIONS = 91  # tutorial-boost-vs: "Convergence in 91 iterations with an
+# adaptive gain" (tutorial-ibvs-4pts-plotter-gain-adaptive.cpp, vpAdaptiveGain(4, 0.4, 30))
+VISP_CONTINUOUS_ITERATIONS = 98  # tutorial-boost-vs: "Convergence in 98 iterations with an
+# adaptive gain and continuous sequencing" (...-continuous-gain-adaptive.cpp, mu = 4, t = iter T)
+SMOOTH_START = 0.2  # continuous start: its largest velocity step below this fraction of the
+# adaptive law's jump from rest
 
 
 def visp_start() -> str:
@@ -246,6 +291,18 @@ def _visp_params(**over):
     )
     base.update(over)
     return base
+
+
+def _visp_adaptive(mu: float = 0.0) -> dict:
+    """ViSP's tutorial's adaptive gain (4, 0.4, 30), with continuous start ``mu`` [1/s]."""
+    l0, linf, slope = VISP_TUTORIAL_GAIN
+    return dict(
+        gain_schedule=GainSchedule.ADAPTIVE,
+        gain_at_zero=l0,
+        gain_at_infinity=linf,
+        gain_slope_at_zero=slope,
+        continuous_start_mu=mu,
+    )
 
 
 def normalised_sq_error(trace) -> np.ndarray:
@@ -349,6 +406,82 @@ def check_reference() -> CheckResult:
     )
 
 
+def first_below(trace, threshold: float = 1e-4) -> int | None:
+    """ViSP's tutorial's iteration count: the first sample with ``||s - s*||^2 <
+    threshold`` (normalised coordinates; its loop breaks after that sample's command)."""
+    below = np.flatnonzero(normalised_sq_error(trace) < threshold)
+    return int(below[0]) if below.size else None
+
+
+def _visp_run(**over):
+    return LESSON.run(robot=Robot.IDEAL, **_visp_params(**over), tolerance_px=1e-3, max_steps=400)
+
+
+def check_visp_adaptive() -> CheckResult:
+    it = first_below(_visp_run(**_visp_adaptive()))
+    return CheckResult.of(
+        f"adaptive gain (4, 0.4, 30) on ||J+ e||_inf: first sample with ||s - s*||^2 < 1e-4: "
+        f"{it} (ViSP's tutorial-boost-vs: {VISP_ADAPTIVE_ITERATIONS}; the constant 0.5: "
+        f"{VISP_ITERATIONS})",
+        Claim.equal("iterations", it, VISP_ADAPTIVE_ITERATIONS),
+    )
+
+
+def check_visp_continuous() -> CheckResult:
+    smooth = _visp_run(**_visp_adaptive(VISP_TUTORIAL_MU))
+    jumpy = _visp_run(**_visp_adaptive())
+    it = first_below(smooth)
+    first = float(np.abs(smooth.velocity_cam[0]).max())
+    steps = np.diff(np.vstack([np.zeros(6), smooth.velocity_cam]), axis=0)
+    largest = float(np.abs(steps).max())
+    jump = float(np.abs(jumpy.velocity_cam[0]).max())
+    return CheckResult.of(
+        f"adaptive gain and continuous start mu = 4 (t = k T): first sample with "
+        f"||s - s*||^2 < 1e-4: {it} (ViSP's tutorial-boost-vs: "
+        f"{VISP_CONTINUOUS_ITERATIONS}); first command {first:.1e}, largest change of a "
+        f"velocity between samples {largest:.3f} vs the jump from rest without it {jump:.3f}",
+        Claim.equal("iterations", it, VISP_CONTINUOUS_ITERATIONS),
+        Claim.below("first-command", first, 1e-15),
+        Claim.below("largest-velocity-step", largest, SMOOTH_START * jump),
+    )
+
+
+def check_reference_adaptive() -> CheckResult:
+    n = 150
+    claims, parts = [], []
+    for name, mu in (("adaptive", None), ("continuous", VISP_TUTORIAL_MU)):
+        trace = LESSON.run(
+            robot=Robot.IDEAL,
+            **_visp_params(**_visp_adaptive(mu or 0.0)),
+            tolerance_px=1e-6,
+            max_steps=n,
+        )
+        ref = visp_ibvs_4pts(
+            geo.parse_pose(visp_start()),
+            geo.parse_pose("0,0,0.75,0,0,0"),
+            square_target(0.2),
+            dt=0.04,
+            steps=n,
+            adaptive=VISP_TUTORIAL_GAIN,
+            mu=mu,
+        )
+        m = min(len(trace), n)
+        dpose = float(np.abs(trace.T_cam_target[:m] - ref["cMo"][:m]).max())
+        dvel = float(np.abs(trace.velocity_cam[:m] - ref["v"][:m]).max())
+        parts.append(
+            f"{name}: {len(trace)} samples, max pose difference {dpose:.1e}, max velocity "
+            f"difference {dvel:.1e}"
+        )
+        claims += [
+            Claim.equal(f"{name}-samples", len(trace), n),
+            Claim.below(f"{name}-pose-diff", dpose, 1e-9),
+            Claim.below(f"{name}-velocity-diff", dvel, 1e-9),
+        ]
+    return CheckResult.of(
+        "adaptive gain vs the independent ViSP-style loop: " + "; ".join(parts), *claims
+    )
+
+
 TRACKER_ACCURACY_PX = 0.2  # tracked centroids this close to the true projections [px]
 TRACKED_END_PX = 0.1  # the tracked run ends this close to the true run's final error [px] ...
 
@@ -434,6 +567,24 @@ CHECKS = (
         "reference-step-by-step",
         "matches an independent ViSP-style implementation step by step",
         check_reference,
+    ),
+    Check(
+        "visp-adaptive-91",
+        "with ViSP's adaptive gain (4, 0.4, 30) on ||J+ e||_inf the ideal device reproduces "
+        "tutorial-boost-vs: 91 iterations to ||s - s*||^2 < 1e-4",
+        check_visp_adaptive,
+    ),
+    Check(
+        "visp-continuous-start-98",
+        "with the continuous start mu = 4 in addition: 98 iterations, as tutorial-boost-vs "
+        "says, the first command zero and no jump from rest",
+        check_visp_continuous,
+    ),
+    Check(
+        "reference-adaptive-step-by-step",
+        "the adaptive gain and the continuous start match the independent ViSP-style "
+        "implementation step by step",
+        check_reference_adaptive,
     ),
     Check("panda-converges", "the same run on the Panda converges to the goal", check_panda),
     Check(

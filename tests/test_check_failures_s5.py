@@ -395,3 +395,73 @@ def test_tracked_features_fail_when_the_tracker_loses_a_dot(monkeypatch, check_f
     monkeypatch.setattr(tracked_image, "DotSettings", lambda window_px: small)
     check_fails(get_lesson("5d-resolved-rate"), "tracked-features-converge",
                 "ideal-converges", "panda-converges")  # fmt: skip
+
+
+# --- 5d: ViSP's adaptive gain and continuous start ------------------------------------------
+
+
+@pytest.fixture
+def gain_on_the_feature_error(monkeypatch):
+    """The adaptive gain evaluated on ``||s - s*||_inf`` (normalised coordinates) instead of
+    ``||J+ e||_inf``, the velocity-space error vpServo gives vpAdaptiveGain: the gain rises
+    sooner, and the run converges in 45 samples instead of ViSP's 91."""
+    command = ibvs.ResolvedRateIbvs.command
+    gain_at = ibvs.ResolvedRateIbvs.gain_at
+
+    def keeping_the_feature_error(self, features_px, true_depth):
+        uv = self.intrinsics.px_to_image(features_px)
+        self.feature_error = (self.f_desired - uv.reshape(-1)) / self.intrinsics.focal_m
+        return command(self, features_px, true_depth)
+
+    monkeypatch.setattr(ibvs.ResolvedRateIbvs, "command", keeping_the_feature_error)
+    monkeypatch.setattr(
+        ibvs.ResolvedRateIbvs, "gain_at", lambda self, x: gain_at(self, self.feature_error)
+    )
+
+
+@pytest.fixture
+def continuous_start_in_samples(monkeypatch):
+    """ViSP's continuous start with t counted in samples, exp(-mu k), instead of seconds,
+    exp(-mu k T): the start term dies 25 times too fast, and the command jumps again."""
+    from app.control import gain_schedule
+
+    def in_samples(gain, x, x_initial, t, mu):
+        return gain_schedule.continuous_start(gain, x, x_initial, round(t / 0.04), mu)
+
+    monkeypatch.setattr(ibvs, "continuous_start", in_samples)
+
+
+def test_5d_visp_adaptive_fails_on_the_gain_of_the_feature_error(
+    gain_on_the_feature_error, check_fails
+):
+    check_fails(LESSON_5D, "visp-adaptive-91", "iterations")
+
+
+def test_5d_visp_continuous_fails_on_t_counted_in_samples(continuous_start_in_samples, check_fails):
+    check_fails(LESSON_5D, "visp-continuous-start-98", "iterations", "largest-velocity-step")
+
+
+def test_5d_visp_continuous_fails_on_mu_applied_to_the_current_error(monkeypatch, check_fails):
+    """exp(-mu t) applied to the current J+ e instead of the first, K x (1 - exp(-mu t)): a
+    gain ramp, which also starts from zero, but is not ViSP's law (97 samples, not 98)."""
+    from app.control import gain_schedule
+
+    def ramp(gain, x, x_initial, t, mu):
+        return gain_schedule.continuous_start(gain, x, x, t, mu)
+
+    monkeypatch.setattr(ibvs, "continuous_start", ramp)
+    check_fails(LESSON_5D, "visp-continuous-start-98", "iterations")
+
+
+def test_5d_adaptive_reference_fails_on_the_gain_of_the_feature_error(
+    gain_on_the_feature_error, check_fails
+):
+    check_fails(LESSON_5D, "reference-adaptive-step-by-step",
+                "adaptive-velocity-diff", "continuous-velocity-diff")  # fmt: skip
+
+
+def test_5d_adaptive_reference_fails_on_t_counted_in_samples(
+    continuous_start_in_samples, check_fails
+):
+    result = check_fails(LESSON_5D, "reference-adaptive-step-by-step", "continuous-velocity-diff")
+    assert "adaptive-velocity-diff" not in {c.name for c in result.failed}

@@ -8,6 +8,9 @@ obeys ``e_dot = -K e``: each image point heads straight for its goal.
 Everything here is what the controller *believes*: features are converted from pixels with
 the estimated intrinsics, and the depths ``z`` the Jacobian needs come from the chosen
 estimate (the true depths, the goal depths, or one fixed value).
+
+The gain ``K`` is a constant, or ViSP's adaptive gain ``lambda(||J^+ e||_inf)``, and the
+command may start from rest with ViSP's continuous start (:mod:`app.control.gain_schedule`).
 """
 
 from __future__ import annotations
@@ -16,6 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.control.gain_schedule import (
+    GAIN_SCHEDULE_CHOICES,
+    GainSchedule,
+    adaptive_gain,
+    continuous_start,
+    velocity_error_norm,
+)
 from app.core.camera import Intrinsics
 from app.core.choice import Choice
 from app.core.fault import ServoFault
@@ -25,6 +35,7 @@ __all__ = [
     "DEPTH_CHOICES",
     "JACOBIAN_CHOICES",
     "DepthIn",
+    "GainSchedule",
     "JacobianAt",
     "ResolvedRateIbvs",
     "pseudo_inverse_solve",
@@ -85,12 +96,24 @@ class IbvsSettings:
     jacobian: str = JacobianAt.CURRENT  # where J is evaluated
     depth: str = DepthIn.TRUE  # the depths z in J
     depth_value: float = 1.0  # [m], used when depth is DepthIn.FIXED
+    gain_schedule: str = GainSchedule.CONSTANT  # K = gain, or ViSP's adaptive gain
+    gain_at_zero: float = 4.0  # lambda(0) [1/s] of the adaptive gain
+    gain_at_infinity: float = 0.4  # lambda(inf) [1/s]
+    gain_slope_at_zero: float = 30.0  # -lambda'(0) [1/s per m or rad of ||J+ e||_inf]
+    continuous_start_mu: float = 0.0  # mu [1/s] of ViSP's continuous start; 0: off
+    period: float = 0.04  # T [s]: the k-th command (k = 0, 1, ...) is at t = k T
 
     def __post_init__(self) -> None:
         if self.jacobian not in JACOBIAN_CHOICES:
             raise ValueError(f"jacobian must be one of {JACOBIAN_CHOICES}, got {self.jacobian!r}")
         if self.depth not in DEPTH_CHOICES:
             raise ValueError(f"depth must be one of {DEPTH_CHOICES}, got {self.depth!r}")
+        if self.gain_schedule not in GAIN_SCHEDULE_CHOICES:
+            raise ValueError(
+                f"gain_schedule must be one of {GAIN_SCHEDULE_CHOICES}, got {self.gain_schedule!r}"
+            )
+        if self.continuous_start_mu < 0:
+            raise ValueError(f"continuous_start_mu must be >= 0, got {self.continuous_start_mu}")
 
 
 class ResolvedRateIbvs:
@@ -98,6 +121,10 @@ class ResolvedRateIbvs:
 
     ``desired_px`` (N,2) is the teach-by-showing image: the features seen at the goal;
     ``goal_depth`` (N,) [m] the depths of the points there.
+
+    The law keeps what ViSP's continuous start needs across samples (and across live
+    changes of its settings or intrinsics): ``x(0) = J^+ e`` of the first command and the
+    number of commands computed, ``samples`` (the k-th is at ``t = k T``).
     """
 
     frame = "cam"
@@ -115,6 +142,9 @@ class ResolvedRateIbvs:
         self.n = self.desired_px.shape[0]
         self.set_intrinsics(intrinsics)
         self.condition = float("nan")  # cond(J) of the last command
+        self.gain_used = float("nan")  # K [1/s] of the last command
+        self.samples = 0  # commands computed so far
+        self.x_initial: np.ndarray | None = None  # J+ e of the first command
 
     def set_intrinsics(self, intrinsics: Intrinsics) -> None:
         """Change what the controller believes about the camera (calibration error)."""
@@ -149,8 +179,30 @@ class ResolvedRateIbvs:
             self._goal_J = (key, J)
         return self._goal_J[1]
 
+    def gain_at(self, x: np.ndarray) -> float:
+        """K [1/s] for the velocity-space error ``x = J^+ e`` [m, rad]: the constant ``gain``,
+        or ViSP's adaptive gain ``lambda(||x||_inf)`` (``vpServo`` evaluates ``lambda(e1)``,
+        ``e1 = J^+ (s - s*) = -x``: on ``J^+ e``, not on the feature error).
+        :class:`ServoFault` if that gain is negative or infinite (a schedule whose gain runs
+        away, see :func:`~app.control.gain_schedule.adaptive_gain`)."""
+        s = self.settings
+        if s.gain_schedule == GainSchedule.CONSTANT:
+            return s.gain
+        norm = velocity_error_norm(x)
+        gain = adaptive_gain(norm, s.gain_at_zero, s.gain_at_infinity, s.gain_slope_at_zero)
+        if not 0.0 <= gain < np.inf:
+            raise ServoFault(
+                f"the adaptive gain is {gain:.3g} 1/s at ||J+ e||_inf = {norm:.3g}: with "
+                "gain_at_zero below gain_at_infinity and a positive slope, lambda falls "
+                "without bound"
+            )
+        return gain
+
     def command(self, features_px: np.ndarray, true_depth: np.ndarray) -> np.ndarray:
-        """The camera screw ``[T; Omega]`` [m/s, rad/s] in the camera frame, eq (55)."""
+        """The camera screw ``[T; Omega]`` [m/s, rad/s] in the camera frame, eq (55):
+        ``K x``, ``x = J^+ e``, with ``K`` of :meth:`gain_at`; with ``continuous_start_mu``
+        ``mu > 0``, ViSP's continuous start ``K x - K x(0) exp(-mu t)``, ``t = k T`` for the
+        k-th command (:func:`~app.control.gain_schedule.continuous_start`)."""
         s = self.settings
         uv = self.intrinsics.px_to_image(features_px)
         e = self.f_desired - uv.reshape(-1)
@@ -161,4 +213,10 @@ class ResolvedRateIbvs:
             if s.jacobian == JacobianAt.MEAN:
                 J = 0.5 * (J + self.goal_jacobian())
         x, self.condition = pseudo_inverse_solve(J, e)
-        return s.gain * x
+        if self.x_initial is None or self.x_initial.shape != x.shape:
+            self.x_initial = x  # ViSP's e1_initial: stored at the first call
+        k, self.samples = self.samples, self.samples + 1
+        gain = self.gain_used = self.gain_at(x)
+        if s.continuous_start_mu > 0:
+            return continuous_start(gain, x, self.x_initial, k * s.period, s.continuous_start_mu)
+        return gain * x

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.calibration.workcell import DEFAULT_SETTING, calibrate, calibration_key
+from app.control.gain_schedule import VISP_TUTORIAL_GAIN, GainSchedule
 from app.control.ibvs import DepthIn, IbvsSettings, JacobianAt, ResolvedRateIbvs
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
@@ -68,7 +69,24 @@ PARAMS = (
     ),
     Param.float("side", 0.2, low=0.05, high=0.5, step=0.01, unit="m",
                 help="side of the square target", live=False),
-    Param.float("gain", 0.5, low=0.0, high=10.0, step=0.05, unit="1/s", help="K in u = K J+ e"),
+    Param.float("gain", 0.5, low=0.0, high=10.0, step=0.05, unit="1/s",
+                help="K in u = K J+ e (gain_schedule = constant)"),
+    Param.choice(
+        "gain_schedule",
+        GainSchedule.CONSTANT,
+        help="K constant (gain), or ViSP's adaptive gain lambda(x) = (l0 - linf) "
+        "exp(-(l0' / (l0 - linf)) x) + linf of x = ||J+ e||_inf (vpAdaptiveGain)",
+    ),
+    Param.float("gain_at_zero", VISP_TUTORIAL_GAIN[0], low=0.0, high=10.0, step=0.05,
+                unit="1/s", help="adaptive gain: l0 = lambda(0), the gain near the goal"),
+    Param.float("gain_at_infinity", VISP_TUTORIAL_GAIN[1], low=0.0, high=10.0, step=0.05,
+                unit="1/s", help="adaptive gain: linf, the gain for a large ||J+ e||_inf"),
+    Param.float("gain_slope_at_zero", VISP_TUTORIAL_GAIN[2], low=0.0, high=100.0, step=0.5,
+                unit="1/(s m)", help="adaptive gain: l0', minus the slope of lambda at 0 "
+                "(per m or rad of ||J+ e||_inf)"),
+    Param.float("continuous_start_mu", 0.0, low=0.0, high=20.0, step=0.5, unit="1/s",
+                help="ViSP's continuous start: u = K J+ e - K x(0) exp(-mu t), x(0) the first "
+                "J+ e, so the command starts from zero (0 = off)"),
     Param.float("period", 0.04, low=0.005, high=0.2, step=0.005, unit="s",
                 help="sample period T of the vision loop"),
     Param.choice(
@@ -165,6 +183,12 @@ def configure(loop: ServoLoop, params) -> None:
         jacobian=params["jacobian"],
         depth=params["depth"],
         depth_value=params["depth_value"],
+        gain_schedule=params["gain_schedule"],
+        gain_at_zero=params["gain_at_zero"],
+        gain_at_infinity=params["gain_at_infinity"],
+        gain_slope_at_zero=params["gain_slope_at_zero"],
+        continuous_start_mu=params["continuous_start_mu"],
+        period=params["period"],
     )
     if params["estimated_camera"] == EstimatedCamera.CALIBRATED:
         estimated, loop.T_ee_cam_estimated = calibrated_camera(params["calibration_noise_px"])
