@@ -112,6 +112,12 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="instead: simulated seconds per wall second of the lesson runner at x1 and x4",
     )
+    bench.add_argument(
+        "--batch",
+        action="store_true",
+        help="instead: run-steps per second of the batch engine (N = 1, 10, 100, 1000 ideal "
+        "IBVS runs) against the single loop, and a 50 x 50 stability map",
+    )
     cli_track.add_parser(sub)
     return parser
 
@@ -498,6 +504,8 @@ def _bench(args) -> int:
         return _bench_course(args, info)
     if args.runner:
         return _bench_runner(args, info)
+    if args.batch:
+        return _bench_batch(args, info)
     from benchmarks import edge_window, ssd_window
 
     results = run_all(quick=args.quick)
@@ -516,6 +524,17 @@ def _bench(args) -> int:
     )
     edge_window.print_table(edges)
     ssd_window.print_table(ssd)
+    return 0
+
+
+def _bench_batch(args, info: dict) -> int:
+    from benchmarks.batch_runs import print_table, run
+
+    results = run(quick=args.quick)
+    if args.json:
+        print(json.dumps({**results, "machine": info}))
+    else:
+        print_table(results)
     return 0
 
 

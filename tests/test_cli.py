@@ -230,6 +230,23 @@ def test_bench_runner_prints_the_achieved_speeds(monkeypatch, capsys) -> None:
     assert asked == {"window_s": 2.0, "best_of": 1}
 
 
+def test_bench_batch_and_the_trackers_print_their_figures(monkeypatch, capsys) -> None:
+    """`vservo bench --batch --quick --json`, and the plain bench's tracker figures (VI)."""
+    from benchmarks import batch_runs, edge_window, ibvs_steps, ssd_window
+
+    monkeypatch.setattr(batch_runs, "run", lambda quick=False: {"batch_map_50x50_s": 1.2})
+    assert main(["bench", "--batch", "--quick", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["batch_map_50x50_s"] == 1.2 and "machine" in out
+    monkeypatch.setattr(ibvs_steps, "run_all", lambda quick=False: {"ibvs_step_us_4pts": 9.0})
+    monkeypatch.setattr(edge_window, "run", lambda quick=False: {"edge_window_us": 51.0})
+    ssd = {"ssd_update_us_32": 48.0, "lk_opencv_us_32": 60.0}
+    monkeypatch.setattr(ssd_window, "run", lambda quick=False: ssd)
+    assert main(["bench", "--quick", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["edge_window_us"] == 51.0 and out["lk_opencv_us_32"] == 60.0
+
+
 # --- serve --video (app/course/frame_feed.py): checked before anything starts -------------
 @pytest.mark.parametrize(
     ("make", "message"),
