@@ -28,7 +28,8 @@ PARTS = {
     "III": "Servoing architectures",
     "IV": "Position-based visual servo control",
     "V": "Image-based control",
-    "VI": "Image feature extraction",
+    "VI": "Image feature extraction and tracking",
+    "VII": "Discussion",
 }
 
 
