@@ -193,6 +193,9 @@ PARAMS = (
 )  # fmt: skip
 
 
+LESSON_ID = "7-dynamics"  # the lesson that teaches these runs: every trace's meta names it
+
+
 def build(params, draw: Callable[[Any], Any] | None = None) -> ServoLoop | ArchitectureRun:
     """The loop of ``params`` (the plant, the start), drawn by ``draw``, configured."""
     _, delay = latency_budget(params)
@@ -203,6 +206,7 @@ def build(params, draw: Callable[[Any], Any] | None = None) -> ServoLoop | Archi
     else:
         loop = ideal_ibvs(g, delay, params["period"], params["start"], params["max_steps"])
     loop.draw = draw
+    loop.recorder.meta["lesson"] = LESSON_ID  # the trace is this lesson's, not 5d's or 3's
     configure(loop, params)
     return loop
 
