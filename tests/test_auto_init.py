@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
+from app.core.feature_params import angle_difference
 from app.tracking import auto_init as ai
 from app.tracking.edges import EdgeSegmentTracker
 from app.tracking.ssd import SsdTracker
@@ -243,7 +244,7 @@ def test_the_dark_ellipse_is_the_opening_with_its_moments() -> None:
     el = ai.dark_ellipse(image)
     assert np.abs(el.centre - centre).max() < 0.4  # [px] (the lit gradient shifts it a little)
     assert el.a == pytest.approx(a, abs=0.4) and el.b == pytest.approx(b, abs=0.4)
-    assert math.degrees(el.angle - angle) == pytest.approx(0.0, abs=1.0)
+    assert math.degrees(angle_difference(el.phi, angle, math.pi)) == pytest.approx(0.0, abs=1.0)
 
 
 def test_a_larger_dark_square_is_not_an_ellipse() -> None:
@@ -259,7 +260,7 @@ def test_a_dark_ellipse_on_a_photograph_is_found(photo) -> None:
     el = ai.dark_ellipse(image)
     assert np.abs(el.centre - centre).max() < 0.3
     assert el.a == pytest.approx(a, abs=0.5) and el.b == pytest.approx(b, abs=0.5)
-    assert math.degrees(el.angle - angle) == pytest.approx(0.0, abs=1.0)
+    assert math.degrees(angle_difference(el.phi, angle, math.pi)) == pytest.approx(0.0, abs=1.0)
 
 
 def test_no_ellipse_in_a_uniform_frame_or_the_bare_photograph_is_one_line(photo) -> None:

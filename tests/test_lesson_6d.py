@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.core.ellipse import Ellipse
+from app.core.feature_params import Ellipse
 from app.course.lesson import get_lesson
 from app.imaging.opening_scene import SIZE, OpeningConditions, OpeningScene, _coverage, opening_at
 from app.tracking.opening_methods import Method, _distance_to, make_methods
@@ -41,7 +41,7 @@ def test_the_conditions_change_what_they_say() -> None:
 
 def test_the_distance_to_an_ellipse_is_right_near_it() -> None:
     e = Ellipse(np.array([50.0, 40.0]), 30.0, 18.0, 0.4)
-    on = e.points(12)
+    on = e.boundary(12)
     normal_out = on - e.centre
     normal_out /= np.linalg.norm(normal_out, axis=1, keepdims=True)
     assert np.allclose(_distance_to(e, on), 0.0, atol=1e-12)

@@ -71,7 +71,7 @@ def test_ellipse_of_inertia_gives_axes_and_angle() -> None:
     blob = find_blob(image, DotSettings(window_px=80))
     e = blob.ellipse
     assert np.allclose(blob.centre, (40.3, 39.6), atol=0.01)
-    assert abs(e.a - 14.0) < 0.05 and abs(e.b - 6.0) < 0.05 and abs(e.angle - 0.5) < 2e-3
+    assert abs(e.a - 14.0) < 0.05 and abs(e.b - 6.0) < 0.05 and abs(e.phi - 0.5) < 2e-3
     assert ellipse_from_moments(np.zeros(2), np.full((2, 2), np.nan)) is None
 
 
@@ -79,16 +79,16 @@ def test_ellipse_of_inertia_gives_axes_and_angle() -> None:
 def test_fit_ellipse_recovers_the_ellipse_through_its_points(angle) -> None:
     truth = Ellipse(np.array([130.0, 85.0]), 40.0, 16.0, angle)
     rng = np.random.default_rng(3)
-    points = truth.points(30) + rng.normal(0.0, 0.02, (30, 2))
+    points = truth.boundary(30) + rng.normal(0.0, 0.02, (30, 2))
     fitted = fit_ellipse(points)
     assert np.allclose(fitted.centre, truth.centre, atol=0.02)
     assert abs(fitted.a - 40.0) < 0.03 and abs(fitted.b - 16.0) < 0.03
-    assert abs(np.sin(fitted.angle - angle)) < 2e-3
+    assert abs(np.sin(fitted.phi - angle)) < 2e-3
 
 
 def test_fit_ellipse_on_an_arc_and_on_too_few_or_degenerate_points() -> None:
     truth = Ellipse(np.array([50.0, 50.0]), 30.0, 20.0, 0.2)
-    arc = truth.points(120)[:50]  # 150 degrees of it
+    arc = truth.boundary(120)[:50]  # 150 degrees of it
     fitted = fit_ellipse(arc)
     assert np.allclose(fitted.centre, truth.centre, atol=1e-6)
     assert fit_ellipse(arc[:4]) is None

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from app.core.ellipse import Ellipse
+from app.core.feature_params import Ellipse
 
 __all__ = ["OpeningConditions", "OpeningScene", "opening_at"]
 
@@ -76,7 +76,7 @@ def _coverage(ellipse: Ellipse, shape: tuple[int, int]) -> tuple[np.ndarray, tup
     y0, y1 = max(int(np.floor(cy - r)), 0), min(int(np.ceil(cy + r)) + 1, h)
     if x1 <= x0 or y1 <= y0:
         return np.zeros((0, 0)), (slice(0, 0), slice(0, 0))
-    c, s = np.cos(ellipse.angle), np.sin(ellipse.angle)
+    c, s = np.cos(ellipse.phi), np.sin(ellipse.phi)
 
     def radius(x, y):  # the ellipse's "radius" of points: < 1 inside
         u, v = c * (x - cx) + s * (y - cy), -s * (x - cx) + c * (y - cy)

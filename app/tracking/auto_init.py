@@ -12,7 +12,7 @@ tracker of :mod:`app.tracking` takes as it is:
 - :func:`dark_blobs`: the ``n`` largest compact dark regions, as the seeds ``(n, 2)`` of a
   :class:`~app.tracking.blobs.DotTracker`;
 - :func:`dark_ellipse`: the largest dark, roughly elliptical region, as an
-  :class:`~app.core.ellipse.Ellipse` (its ellipse from moments, VI-D's circular opening).
+  :class:`~app.core.feature_params.Ellipse` (its ellipse from moments, VI-D's circular opening).
 
 Images are 2D arrays of any numeric dtype on the 0-255 scale (grey levels); pixel
 coordinates: x right, y down, (0, 0) the centre of the top-left pixel. "Near the centre" is a
@@ -31,7 +31,7 @@ from functools import cached_property
 import cv2
 import numpy as np
 
-from app.core.ellipse import Ellipse
+from app.core.feature_params import Ellipse
 from app.tracking.blobs import ellipse_from_moments
 from app.tracking.edges import EdgeSegmentTracker, EdgeSettings
 from app.tracking.window import sample

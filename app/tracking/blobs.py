@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from app.core import feature_params
 from app.core.choice import Choice
-from app.core.ellipse import Ellipse
+from app.core.feature_params import Ellipse, ellipse_from_conic
 
 __all__ = [
     "Blob",
@@ -104,14 +105,13 @@ def moments_centroid(weights: np.ndarray) -> tuple[np.ndarray, float, np.ndarray
 
 
 def ellipse_from_moments(centre: np.ndarray, second: np.ndarray) -> Ellipse | None:
-    """The filled ellipse with these normalised second central moments (a = 2 sqrt(l1))."""
+    """The filled ellipse with these normalised second central moments ``[[mu20, mu11],
+    [mu11, mu02]]`` (:func:`app.core.feature_params.ellipse_from_moments`: a = 2 sqrt(l1));
+    None if they are not finite (an empty region)."""
     if not np.all(np.isfinite(second)):
         return None
-    values, vectors = np.linalg.eigh(second)
-    l2, l1 = max(values[0], 0.0), max(values[1], 0.0)
-    major = vectors[:, 1]
-    return Ellipse(np.asarray(centre, float), 2.0 * np.sqrt(l1), 2.0 * np.sqrt(l2),
-                   _axis_angle(major))  # fmt: skip
+    mu = (second[0, 0], second[0, 1], second[1, 1])
+    return feature_params.ellipse_from_moments(np.asarray(centre, float), mu)
 
 
 def find_blob(window: np.ndarray, settings: DotSettings = DotSettings()) -> Blob | str:
@@ -237,7 +237,7 @@ class DotTracker:
             areas[i] = found.area
             if found.ellipse is not None:
                 e = found.ellipse
-                ellipses[i] = Ellipse(e.centre + offset, e.a, e.b, e.angle)
+                ellipses[i] = Ellipse(e.centre + offset, e.a, e.b, e.phi)
         found_ok = np.all(np.isfinite(centres), axis=1)
         self.centres = np.where(found_ok[:, None], centres, self.centres)
         return DotsResult(centres, areas, tuple(sorted(reasons)), windows, reasons, ellipses)
@@ -268,34 +268,9 @@ def fit_ellipse(points: np.ndarray) -> Ellipse | None:
     good = np.flatnonzero(cond > 0)
     if not good.size:
         return None
-    a1 = vectors[:, good[0]]
-    conic = np.concatenate([a1, T @ a1])
-    return _conic_to_ellipse(conic, mean, scale)
-
-
-def _conic_to_ellipse(conic: np.ndarray, mean: np.ndarray, scale: float) -> Ellipse | None:
-    """The ellipse of a conic fitted in conditioned coordinates, back in pixels."""
-    a, b, c, d, e, f = conic
-    A = np.array([[a, b / 2.0], [b / 2.0, c]])
-    try:
-        centre = np.linalg.solve(2.0 * A, [-d, -e])
-    except np.linalg.LinAlgError:
+    a, b, c, d, e, f = np.concatenate([vectors[:, good[0]], T @ vectors[:, good[0]]])
+    fitted = ellipse_from_conic(np.array([[a, b / 2, d / 2], [b / 2, c, e / 2], [d / 2, e / 2, f]]))
+    if fitted is None:
         return None
-    value = f + 0.5 * (d * centre[0] + e * centre[1])  # the conic at the centre
-    values, vectors = np.linalg.eigh(A / -value)
-    if np.any(values <= 0):
-        return None
-    axes = 1.0 / np.sqrt(values)  # ascending eigenvalues: the major axis first
-    major = vectors[:, 0]
-    return Ellipse(mean + scale * centre, float(scale * axes[0]), float(scale * axes[1]),
-                   _axis_angle(major))  # fmt: skip
-
-
-def _axis_angle(direction: np.ndarray) -> float:
-    """The angle of an axis (a direction up to sign) in (-pi/2, pi/2] [rad]."""
-    angle = float(np.arctan2(direction[1], direction[0]))
-    if angle <= -np.pi / 2:
-        angle += np.pi
-    elif angle > np.pi / 2:
-        angle -= np.pi
-    return angle
+    # back from the conditioned coordinates: x_px = mean + scale x
+    return Ellipse(mean + scale * fitted.centre, scale * fitted.a, scale * fitted.b, fitted.phi)

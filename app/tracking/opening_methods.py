@@ -94,7 +94,7 @@ class Moments:
             est.outline = box.astype(float)
             return est
         e = r.ellipses[0]
-        return Estimate(r.centres[0], True, outline=e.points() if e else None,
+        return Estimate(r.centres[0], True, outline=e.boundary(64) if e else None,
                         extra={"window": box.astype(float)})  # fmt: skip
 
 
@@ -158,7 +158,7 @@ class EdgesEllipse:
         """Points on the current ellipse at the sites' angles and the outward normals' angles
         (dark inside, bright outside: the edge windows' normal points outward)."""
         e = self.ellipse
-        c, s = np.cos(e.angle), np.sin(e.angle)
+        c, s = np.cos(e.phi), np.sin(e.phi)
         R = np.array([[c, -s], [s, c]])
         local = np.column_stack([e.a * np.cos(self.angles), e.b * np.sin(self.angles)])
         normals = np.column_stack([np.cos(self.angles) / e.a, np.sin(self.angles) / e.b])
@@ -198,14 +198,14 @@ class EdgesEllipse:
                 break
             inliers = keep
         self.ellipse = ellipse
-        return Estimate(ellipse.centre.copy(), True, outline=ellipse.points(),
+        return Estimate(ellipse.centre.copy(), True, outline=ellipse.boundary(64),
                         sites=edge_points, inliers=inliers)  # fmt: skip
 
 
 def _distance_to(ellipse: Ellipse, points: np.ndarray) -> np.ndarray:
     """An approximate distance [px] of each point to the ellipse (first order: the algebraic
     residual over its gradient's norm; exact on the ellipse, good to a few % near it)."""
-    c, s = np.cos(ellipse.angle), np.sin(ellipse.angle)
+    c, s = np.cos(ellipse.phi), np.sin(ellipse.phi)
     d = np.asarray(points, float) - ellipse.centre
     u, v = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
     f = (u / ellipse.a) ** 2 + (v / ellipse.b) ** 2 - 1.0

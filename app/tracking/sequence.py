@@ -464,7 +464,7 @@ class DotsMethod(Method):
                 canvas.quad(corners, _OUTLIER if i in lost else _WINDOW)
         for e in result.ellipses:
             if e is not None:
-                canvas.path(e.points(48), _FOUND, 1, closed=True)
+                canvas.path(e.boundary(48), _FOUND, 1, closed=True)
         for c in np.asarray(result.centres, dtype=float).reshape(-1, 2):
             canvas.cross(c, _CURRENT)
 

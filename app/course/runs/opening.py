@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.core.ellipse import Ellipse
+from app.core.feature_params import Ellipse
 from app.course.frame_feed import Feed
 from app.course.lesson import ParamError
 from app.imaging.opening_scene import OpeningConditions, OpeningScene
