@@ -24,6 +24,7 @@ of the dots) covers a region while it is on. Noise is Gaussian, seeded.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,17 +55,20 @@ class Rendering(Choice):
     SUPERSAMPLED = "supersampled"  # S x S point samples per pixel
 
 
-class Trajectory:
+class Trajectory(ABC):
     """A motion along a path: ``s(t)`` [px], ``ds/dt`` [px/s], ``d2s/dt2`` [px/s^2]."""
 
-    def s(self, t: float) -> float:  # pragma: no cover - the protocol
-        raise NotImplementedError
+    @abstractmethod
+    def s(self, t: float) -> float:
+        """The distance along the path at ``t`` [s] [px]."""
 
-    def speed(self, t: float) -> float:  # pragma: no cover
-        raise NotImplementedError
+    @abstractmethod
+    def speed(self, t: float) -> float:
+        """``ds/dt`` at ``t`` [px/s]."""
 
-    def accel(self, t: float) -> float:  # pragma: no cover
-        raise NotImplementedError
+    @abstractmethod
+    def accel(self, t: float) -> float:
+        """``d2s/dt2`` at ``t`` [px/s^2]."""
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,7 @@ import glob as globlib
 import re
 import threading
 import time
+from abc import ABC, abstractmethod
 from pathlib import Path
 
 import cv2
@@ -104,7 +105,7 @@ def to_grey(image: np.ndarray) -> np.ndarray:
     return grey * scale if scale != 1.0 else grey
 
 
-class FrameSource:
+class FrameSource(ABC):
     """Frames numbered from 0: :meth:`frame` (grey float64), :meth:`raw` (as read),
     ``count`` (None for a camera), ``size`` (height, width) [px], ``colour`` (the frames are
     colour), :meth:`describe`, :meth:`close` (also a context manager)."""
@@ -155,8 +156,9 @@ class FrameSource:
             yield self.frame(k)
             k += 1
 
+    @abstractmethod
     def describe(self) -> str:
-        raise NotImplementedError
+        """One line saying what the frames are (a path, a count, a size)."""
 
     def close(self) -> None:
         self._cached = None
@@ -167,8 +169,9 @@ class FrameSource:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    @abstractmethod
     def _read(self, i: int) -> np.ndarray:
-        raise NotImplementedError
+        """Frame ``i`` as read (colour or grey, its own dtype)."""
 
     def _check_size(self, image: np.ndarray, what: str) -> np.ndarray:
         if image.shape[:2] != self.size:

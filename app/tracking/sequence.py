@@ -37,6 +37,7 @@ import textwrap
 import time
 import types
 import typing
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -250,7 +251,7 @@ _INK = palette.INK
 _PAPER = palette.PAPER
 
 
-class Method:
+class Method(ABC):
     """One way of tracking: its init spec, settings, CSV columns, and drawing."""
 
     name: str
@@ -258,30 +259,36 @@ class Method:
     columns: tuple[str, ...]
     summary: str
 
+    @abstractmethod
     def settings_class(self):
-        raise NotImplementedError
+        """The settings dataclass whose fields are the method's ``--set`` keys."""
 
+    @abstractmethod
     def parse_init(self, text: str) -> np.ndarray:
-        raise NotImplementedError
+        """The ``--init`` text as numbers; ``ValueError`` naming the form it expects."""
 
+    @abstractmethod
     def check_init(self, init: np.ndarray, size: tuple[int, int]) -> None:
-        raise NotImplementedError
+        """``ValueError`` if ``init`` does not lie in a first frame of ``size`` (h, w)."""
 
+    @abstractmethod
     def start(self, image: np.ndarray, init: np.ndarray, settings):
-        raise NotImplementedError
+        """The tracker, started on the first frame."""
 
     def update(self, tracker, image: np.ndarray):
         return tracker.update(image)
 
+    @abstractmethod
     def rows(self, k: int, result) -> list[tuple]:
-        raise NotImplementedError
+        """Frame ``k``'s CSV rows (NaN where the target is lost)."""
 
+    @abstractmethod
     def trail_points(self, result) -> np.ndarray:
         """The points (M,2) the trail follows (one per target), NaN where lost."""
-        raise NotImplementedError
 
+    @abstractmethod
     def draw(self, canvas, spec, result) -> None:
-        raise NotImplementedError
+        """The result drawn on the frame's overlay."""
 
     def status(self, settings, result) -> str:
         """A few words for the overlay's label (what was found)."""
