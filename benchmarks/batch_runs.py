@@ -17,12 +17,11 @@ nothing but their summaries, as a map would.
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 
 import numpy as np
 
+import benchmarks
 from app.control.ibvs import ResolvedRateIbvs
 from app.core import geometry as geo
 from app.core.camera import Camera, Intrinsics
@@ -146,18 +145,5 @@ def print_table(results: dict) -> None:
     )
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.batch_runs", description=__doc__)
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args(argv)
-    results = run(quick=args.quick)
-    if args.json:
-        print(json.dumps(results))
-    else:
-        print_table(results)
-    return 0
-
-
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(benchmarks.main(__spec__.name, __doc__, run, print_table))

@@ -30,6 +30,7 @@ import time
 
 import numpy as np
 
+import benchmarks
 from app.imaging.edge_images import step_edge_image
 from app.tracking.edges import EdgeSegmentTracker, EdgeSettings, EdgeWindow
 from app.tracking.window import acquire, rotation
@@ -171,4 +172,4 @@ def print_table(figures: dict) -> None:
 
 
 if __name__ == "__main__":
-    print_table(run(quick=False))
+    raise SystemExit(benchmarks.main(__spec__.name, __doc__, run, print_table))

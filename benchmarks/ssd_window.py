@@ -27,13 +27,12 @@ Times are medians over passes of the mean per call, on a shared machine (2 cores
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 
 import cv2
 import numpy as np
 
+import benchmarks
 from app.imaging.texture_images import Texture, translating
 from app.tracking.ssd import SsdSettings, SsdTracker
 
@@ -171,18 +170,5 @@ def print_table(figures: dict) -> None:
           " goal: within 2x at equal or better accuracy")  # fmt: skip
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.ssd_window", description=__doc__)
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args(argv)
-    figures = run(quick=args.quick)
-    if args.json:
-        print(json.dumps(figures))
-    else:
-        print_table(figures)
-    return 0
-
-
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(benchmarks.main(__spec__.name, __doc__, run, print_table))
