@@ -568,7 +568,6 @@ class Aligner:
             why = f"the template's normal matrix (64) is singular (rcond {self.condition:.1e})"
             return self._lost(c, A, 0, why + ": too little texture", None)
         step, it, win = math.inf, 0, None
-        affine = self.model == Model.AFFINE
         while it < iterations:
             win = self._acquire(image, c, A, border)
             if win is None:
@@ -580,29 +579,13 @@ class Aligner:
                     return self._lost(c, A, it, "the normal matrix (64) is singular: too "
                                       "little texture in the window", win)  # fmt: skip
                 dp = G @ r
-                c = c + dp[:2]
-                if affine:
-                    A = A + dp[2:].reshape(2, 2)
             else:
                 r = self._points(self._normalised(win)) - self.template_pts
                 dp = G @ r.ravel()
-                if affine:
-                    # W(x; p) <- W(W(x; dp)^-1; p): A <- A (I + dA)^-1, c <- c - A dc
-                    A = A @ np.linalg.inv(np.eye(2) + dp[2:].reshape(2, 2))
-                    c = c - A @ dp[:2]
-                else:
-                    c = c - dp
-            step = math.hypot(dp[0], dp[1])
-            if affine:
-                step += self._half * float(np.abs(dp[2:]).max())
-            if not np.isfinite(step):
-                return self._lost(c_start, A, it, "the iterations diverged", win)
-            if math.hypot(*(c - c_start)) > range_px:
-                lost = self._lost(
-                    c, A, it, f"the window moved {math.hypot(*(c - c_start)):.1f} px, beyond "
-                    f"its range of {range_px:g} px", win)  # fmt: skip
-                lost.beyond_range = True
-                return lost
+            c, A, step = self._updated(c, A, dp, fa)
+            stop = self._stopped(c, c_start, A, it, step, range_px, win)
+            if stop is not None:
+                return stop
             if step < tolerance_px:
                 break
         lin = None if self.model == Model.TRANSLATION else A
@@ -613,6 +596,38 @@ class Aligner:
             return self._lost(c, A, it, "the iterations diverged", win)
         res = self.residual_of(final)
         return Registration(True, "", c, A, it, step < tolerance_px, res, final)
+
+    def _updated(self, c, A, dp, forward: bool):
+        """The warp after the step ``dp`` and how far it moved the window's farthest pixel
+        [px]: forward-additive ``p <- p + dp``, or inverse-compositional
+        ``W(x; p) <- W(W(x; dp)^-1; p)``: ``A <- A (I + dA)^-1``, ``c <- c - A dc``."""
+        affine = self.model == Model.AFFINE
+        if forward:
+            c = c + dp[:2]
+            if affine:
+                A = A + dp[2:].reshape(2, 2)
+        elif affine:
+            A = A @ np.linalg.inv(np.eye(2) + dp[2:].reshape(2, 2))
+            c = c - A @ dp[:2]
+        else:
+            c = c - dp
+        step = math.hypot(dp[0], dp[1])
+        if affine:
+            step += self._half * float(np.abs(dp[2:]).max())
+        return c, A, step
+
+    def _stopped(self, c, c_start, A, it: int, step: float, range_px: float, win):
+        """The lost registration when the iterations diverged or carried the window beyond
+        ``range_px`` from its start; None while they may go on."""
+        if not np.isfinite(step):
+            return self._lost(c_start, A, it, "the iterations diverged", win)
+        moved = math.hypot(*(c - c_start))
+        if moved > range_px:
+            lost = self._lost(c, A, it, f"the window moved {moved:.1f} px, beyond its range "
+                              f"of {range_px:g} px", win)  # fmt: skip
+            lost.beyond_range = True
+            return lost
+        return None
 
     def _translation_ic(self, image, centre, iterations: int, tolerance_px: float, range_px):
         """:meth:`register` for a translation by inverse composition: per iteration one
@@ -805,26 +820,10 @@ class Aligner:
             if dp is None:
                 return self._lost(c, A, it, "the weighted normal matrix (64) is singular: too "
                                   "little texture among the inliers", win)  # fmt: skip
-            if fa:
-                c = c + dp[:2]
-                if affine:
-                    A = A + dp[2:].reshape(2, 2)
-            elif affine:  # W(x; p) <- W(W(x; dp)^-1; p)
-                A = A @ np.linalg.inv(np.eye(2) + dp[2:].reshape(2, 2))
-                c = c - A @ dp[:2]
-            else:
-                c = c - dp
-            step = math.hypot(dp[0], dp[1])
-            if affine:
-                step += self._half * float(np.abs(dp[2:]).max())
-            if not np.isfinite(step):
-                return self._lost(c_start, A, it, "the iterations diverged", win)
-            moved = math.hypot(*(c - c_start))
-            if moved > range_px:
-                lost = self._lost(c, A, it, f"the window moved {moved:.1f} px, beyond its "
-                                  f"range of {range_px:g} px", win)  # fmt: skip
-                lost.beyond_range = True
-                return lost
+            c, A, step = self._updated(c, A, dp, fa)
+            stop = self._stopped(c, c_start, A, it, step, range_px, win)
+            if stop is not None:
+                return stop
             if step < tolerance_px:
                 break
         lin = None if not affine else A
