@@ -91,17 +91,26 @@ def readout(loop: SceneLoop) -> str:
     return "\n".join(lines)
 
 
+def _images(loop: SceneLoop, titles) -> tuple[np.ndarray, np.ndarray]:
+    """The camera image with its windows and dot 0's window magnified (the rendered scene's
+    frame or the video's: the same drawing)."""
+    tracking, f = loop.state["tracking"], loop.state["tracking"].last
+    window = loop.params["window_px"]
+    states = [s.value for s in f.states]
+    image = tracking_image(tracking.image, f.truth, f.predicted, f.measured, window, states,
+                           titles)  # fmt: skip
+    zoom = window_zoom(tracking.image, f.predicted[0], f.measured[0], f.truth[0], window,
+                       states[0])  # fmt: skip
+    return image, zoom
+
+
 def draw(loop: SceneLoop) -> View:
     if loop.state["feed"] is not None:
         return draw_video(loop)
     p = loop.params
     tracking = loop.state["tracking"]
     f = tracking.last
-    states = [s.value for s in f.states]
-    image = tracking_image(tracking.image, f.truth, f.predicted, f.measured, p["window_px"],
-                           states, _titles(p, f))  # fmt: skip
-    zoom = window_zoom(tracking.image, f.predicted[0], f.measured[0], f.truth[0],
-                       p["window_px"], states[0])  # fmt: skip
+    image, zoom = _images(loop, _titles(p, f))
     rows = loop.rows[-PLOT_FRAMES:]
     t = np.array([r["t"] for r in rows])
     miss = np.array([r["prediction_error_px"] for r in rows])
@@ -236,10 +245,7 @@ def draw_video(loop: SceneLoop) -> View:
     tracking = loop.state["tracking"]
     f = tracking.last
     states = [s.value for s in f.states]
-    image = tracking_image(tracking.image, f.truth, f.predicted, f.measured, p["window_px"],
-                           states, _video_titles(loop, f))  # fmt: skip
-    zoom = window_zoom(tracking.image, f.predicted[0], f.measured[0], f.truth[0],
-                       p["window_px"], states[0])  # fmt: skip
+    image, zoom = _images(loop, _video_titles(loop, f))
     rows = loop.rows[-PLOT_FRAMES:]
     t = np.array([r["t"] for r in rows])
     innov = np.array([r["innovation_px"] for r in rows])
